@@ -16,14 +16,17 @@ def pin_to_one_core() -> None:
 
 def best_run(scenario, duration: float, repeat: int) -> tuple[float, int, object]:
     """(best wall time of Simulator.AdvanceTo(duration), steps, last loop) over ``repeat``
-    fresh builds, with the scenario's stop monitor (callers disable early stops)."""
-    from drake_vs.simulation import StopMonitor, build_loop, make_simulator
+    fresh builds, with the loop's RunJudge (callers disable early stops, e.g. a tolerance of
+    1e-300; the camera-retreat bound is lifted here)."""
+    from drake_vs.loops import build_loop
+    from drake_vs.simulation import make_simulator
 
     best, steps, loop = float("inf"), 0, None
     for _ in range(repeat):
         loop = build_loop(scenario)
         simulator = make_simulator(loop)
-        simulator.set_monitor(StopMonitor(loop, max_depth=1e9))
+        judge = loop.judge
+        judge.set_depth_limit(judge.GetMyMutableContextFromRoot(simulator.get_mutable_context()), 1e9)
         simulator.Initialize()
         start = time.perf_counter()
         simulator.AdvanceTo(duration)

@@ -13,9 +13,9 @@ import argparse
 import json
 import time
 
-from _timing import best_run, pin_to_one_core
-
 from drake_vs import load_scenario, scenario_with
+
+from _timing import best_run, pin_to_one_core
 
 CASES = [
     ("puma_eye_in_hand, discrete plant (shipped)", "puma_eye_in_hand", {}),

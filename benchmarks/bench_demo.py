@@ -13,9 +13,9 @@ from __future__ import annotations
 import argparse
 import json
 
-from _timing import best_run, pin_to_one_core
-
 from drake_vs import load_scenario, scenario_with
+
+from _timing import best_run, pin_to_one_core
 
 
 def wall(scenario, duration, repeat):

@@ -20,8 +20,15 @@ import time
 
 import numpy as np
 from pydrake.geometry import (
-    Box, ClippingRange, ColorRenderCamera, Cylinder, DepthRange, DepthRenderCamera, MakeRenderEngineVtk,
-    RenderCameraCore, RenderEngineVtkParams,
+    Box,
+    ClippingRange,
+    ColorRenderCamera,
+    Cylinder,
+    DepthRange,
+    DepthRenderCamera,
+    MakeRenderEngineVtk,
+    RenderCameraCore,
+    RenderEngineVtkParams,
 )
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
@@ -31,7 +38,8 @@ from pydrake.systems.sensors import ImageRgba8U, RgbdSensor
 
 from drake_vs.dots import DEFAULT_DOT_COLORS, DotDetector, draw_dots
 from drake_vs.intrinsics import CameraIntrinsics
-from drake_vs.systems.feature_extractor import FeatureExtractor, render_camera_info
+from drake_vs.rendering import render_camera_info
+from drake_vs.systems.feature_extractor import FeatureExtractor
 
 COLORS = DEFAULT_DOT_COLORS[:5]
 BASE = np.array([[-120.3, -80.7], [95.55, -70.2], [10.1, 20.9], [-100.8, 110.35], [130.45, 90.6]])

@@ -15,9 +15,9 @@ import argparse
 import json
 import time
 
-from _timing import best_run, pin_to_one_core
-
 from drake_vs import load_scenario, scenario_with
+
+from _timing import best_run, pin_to_one_core
 
 
 def time_run(scenario, repeat: int) -> tuple[float, int]:
@@ -28,9 +28,9 @@ def time_run(scenario, repeat: int) -> tuple[float, int]:
 def framework_overhead(duration: float, period: float, repeat: int) -> float:
     """Seconds per sample of two periodic Python discrete updates, one Python output and four
     loggers doing no numerics: the floor under any pure-Python system of this shape."""
+    from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder, LeafSystem
     from pydrake.systems.primitives import LogVectorOutput
-    from pydrake.systems.analysis import Simulator
 
     class Held(LeafSystem):
         def __init__(self):

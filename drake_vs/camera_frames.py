@@ -19,10 +19,10 @@ LABELS = {0.0: "start", 0.5: "middle", 1.0: "end"}
 def render_at(loop, q) -> np.ndarray:
     """RGB image (H x W x 3 uint8) the loop's rendered camera sees with the arm at ``q`` (rad)."""
     context = loop.diagram.CreateDefaultContext()
-    plant_context = loop.plant.GetMyMutableContextFromRoot(context)
-    loop.plant.SetPositions(plant_context, loop.model_instance, np.asarray(q, dtype=float))
-    sensor_context = loop.rgbd_sensor.GetMyContextFromRoot(context)
-    image = loop.rgbd_sensor.color_image_output_port().Eval(sensor_context)
+    plant = loop.robot.plant
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), loop.robot.model_instance, np.asarray(q, dtype=float))
+    sensor = loop.rendered.sensor
+    image = sensor.color_image_output_port().Eval(sensor.GetMyContextFromRoot(context))
     return np.array(image.data[:, :, :3], copy=True)
 
 
@@ -50,12 +50,12 @@ def annotate(rgb: np.ndarray, pixels, valid, desired_pixels, colors, title: str 
 def save_camera_frames(result, out: Path) -> list[Path]:
     """Write ``frame_<label>.png`` for the scenario's ``sensor.saved_frames`` (rendered runs)."""
     loop = result.loop
-    if getattr(loop, "rgbd_sensor", None) is None:
+    if loop.rendered is None:
         return []
     log = result.log
-    n = loop.arm.num_joints
+    n = loop.robot.arm.num_joints
     desired = loop.believed_intrinsics.normalized_to_pixel(loop.desired_features.reshape(-1, 2))
-    colors = loop.feature_extractor.dot_colors
+    colors = loop.rendered.extractor.dot_colors
     written = []
     for fraction in result.scenario.sensor.saved_frames:
         k = int(round(fraction * (len(log.t) - 1)))

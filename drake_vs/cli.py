@@ -18,6 +18,10 @@ from pathlib import Path
 DEFAULT_SCENARIO = "puma_rendered"
 
 
+# Commands import what they use when they run: ``drake-vs list`` should not pay for rendering or
+# plotting imports (matplotlib alone is ~0.45 s).
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="drake-vs", description="Visual servoing simulated as Drake diagrams.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -73,8 +77,8 @@ def _simulate(args) -> int:
 
 def _graph(args) -> int:
     from drake_vs.graph import export_graph
+    from drake_vs.loops import build_loop
     from drake_vs.scenario import load_scenario
-    from drake_vs.simulation import build_loop
 
     scenario = load_scenario(args.scenario)
     loop = build_loop(scenario)

@@ -18,11 +18,17 @@ Pseudo-inverses: ``plain`` is the Moore-Penrose inverse; ``damped`` is
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+from pydrake.math import inv
+from scipy.linalg.lapack import dgesdd as _dgesdd  # direct LAPACK: see pseudo_inverse_apply
 
 from drake_vs.interaction import interaction_matrix_from_features
+
+#: Fewest features for which a 6-DOF point-based law is defined.
+MIN_FEATURES = 3
 
 
 class DepthMode(str, Enum):
@@ -41,6 +47,75 @@ class SingularInteractionMatrixError(ArithmeticError):
     """The interaction matrix has lost rank, so the IBVS law is undefined."""
 
 
+class LawParameterError(ValueError):
+    """A control-law parameter out of its range; ``parameter`` names it (a scenario's
+    controller section maps it to its field)."""
+
+    def __init__(self, owner: str, parameter: str, message: str):
+        super().__init__(f"{owner}.{parameter}: {message}")
+        self.parameter = parameter
+        self.message = message
+
+
+def _enum_member(enum, value, owner: str, parameter: str, what: str):
+    try:
+        return enum(value)
+    except ValueError:
+        raise LawParameterError(owner, parameter, f"unknown {what}'{value}'; expected one of "
+                                f"{[m.value for m in enum]}") from None
+
+
+@dataclass(frozen=True)
+class IbvsParameters:
+    """Parameters of the IBVS law, checked here once (a scenario's ``controller`` section
+    builds them and reports a bad value under its field name).
+
+    Attributes:
+        gain: lambda (1/s), > 0.
+        depth_mode: which interaction matrix to invert (current / desired / mean / constant).
+        constant_depth: the assumed depth (m) of the ``constant`` mode.
+        pseudo_inverse: ``plain`` (Moore-Penrose) or ``damped``.
+        damping: mu of the damped pseudo-inverse (dimensionless, >= 0).
+        max_linear_speed: bound on |v| (m/s) or None.
+        max_angular_speed: bound on |w| (rad/s) or None.
+        period: 0 for the continuous law, else the sample period T (s).
+    """
+
+    gain: float
+    depth_mode: DepthMode = DepthMode.CURRENT
+    pseudo_inverse: PseudoInverse = PseudoInverse.PLAIN
+    damping: float = 0.0
+    max_linear_speed: float | None = None
+    max_angular_speed: float | None = None
+    period: float = 0.0
+    constant_depth: float | None = None
+
+    def __post_init__(self):
+        owner = type(self).__name__
+        if not self.gain > 0:
+            raise LawParameterError(owner, "gain", f"must be positive (lambda, 1/s), got {self.gain}")
+        object.__setattr__(self, "depth_mode", _enum_member(DepthMode, self.depth_mode, owner, "depth_mode",
+                                                            "depth mode "))
+        object.__setattr__(self, "pseudo_inverse", _enum_member(PseudoInverse, self.pseudo_inverse, owner,
+                                                                "pseudo_inverse", ""))
+        if self.depth_mode is DepthMode.CONSTANT and not (self.constant_depth is not None and self.constant_depth > 0):
+            raise LawParameterError(owner, "constant_depth", "depth 'constant' needs a positive assumed depth in "
+                                    f"metres, got {self.constant_depth}")
+        if not self.period >= 0:
+            raise LawParameterError(owner, "period", "must be 0 (continuous) or a positive sample time in s, got "
+                                    f"{self.period}")
+        if not self.damping >= 0:
+            raise LawParameterError(owner, "damping", f"must be >= 0, got {self.damping}")
+        for name in ("max_linear_speed", "max_angular_speed"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise LawParameterError(owner, name, f"must be positive or omitted, got {value}")
+
+    @property
+    def sampled(self) -> bool:
+        return self.period > 0
+
+
 def estimated_interaction_matrix(s, Z, s_desired, Z_desired, depth_mode: DepthMode,
                                  constant_depth: float | None = None):
     """The interaction matrix ``L_hat`` the controller inverts, for a depth mode
@@ -49,9 +124,7 @@ def estimated_interaction_matrix(s, Z, s_desired, Z_desired, depth_mode: DepthMo
         depth_mode = DepthMode(depth_mode)
     if depth_mode is DepthMode.CURRENT:
         return interaction_matrix_from_features(s, Z)
-    if depth_mode is DepthMode.CONSTANT:
-        if constant_depth is None or not constant_depth > 0:
-            raise ValueError(f"depth mode 'constant' needs a positive constant_depth, got {constant_depth}")
+    if depth_mode is DepthMode.CONSTANT:  # IbvsParameters checks constant_depth
         return interaction_matrix_from_features(s, np.full(len(Z), constant_depth))
     L_desired = interaction_matrix_from_features(s_desired, Z_desired)
     if depth_mode is DepthMode.DESIRED:
@@ -77,8 +150,6 @@ def pseudo_inverse_apply(L, e, kind: PseudoInverse = PseudoInverse.PLAIN, dampin
     if not isinstance(kind, PseudoInverse):
         kind = PseudoInverse(kind)
     if L.dtype == object or e.dtype == object:
-        from pydrake.math import inv
-
         LtL = L.T @ L
         if kind == PseudoInverse.DAMPED:
             LtL = LtL + (damping * damping) * np.eye(L.shape[1])
@@ -100,12 +171,10 @@ def pseudo_inverse_apply(L, e, kind: PseudoInverse = PseudoInverse.PLAIN, dampin
 _EPS = np.finfo(float).eps
 
 
-from scipy.linalg.lapack import dgesdd as _dgesdd  # noqa: E402  (direct LAPACK, see above)
-
-
-def saturate_twist(twist, max_linear_speed: float | None, max_angular_speed: float | None):
-    """Scale the whole twist by one factor (keeping its direction in R^6) so that
-    ``|v| <= max_linear_speed`` and ``|w| <= max_angular_speed`` (``None``: no bound)."""
+def saturate_twist(V_C, max_linear_speed: float | None, max_angular_speed: float | None):
+    """Scale the whole camera twist ``V_C = [v; w]`` by one factor (keeping its direction in
+    R^6) so that ``|v| <= max_linear_speed`` and ``|w| <= max_angular_speed`` (``None``: no bound)."""
+    twist = V_C
     if max_linear_speed is None and max_angular_speed is None:
         return twist
     factor = 1.0
@@ -142,7 +211,8 @@ def ibvs_twist(
         constant_depth: the assumed depth (m) of the ``constant`` depth mode.
 
     Returns:
-        ``(twist, condition_number)``: the (saturated) twist and cond(L_hat).
+        ``(V_C, condition_number)``: the (saturated) camera twist ``[v; w]`` of C relative to
+        the target, expressed in C (m/s, rad/s), and cond(L_hat).
     """
     e = s - s_desired if isinstance(s, np.ndarray) else np.asarray(s) - np.asarray(s_desired)
     L_hat = estimated_interaction_matrix(s, Z, s_desired, Z_desired, depth_mode, constant_depth)

@@ -9,13 +9,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from drake_vs.graph import export_graph, normalized_graphviz
+from drake_vs.loops import build_loop
+from drake_vs.scenario import load_scenario, shipped_scenario_names
 
 
 def shipped_diagrams() -> dict[str, object]:
     """Scenario name -> built Diagram, for every shipped scenario."""
-    from drake_vs.scenario import load_scenario, shipped_scenario_names
-    from drake_vs.simulation import build_loop
-
     return {name: build_loop(load_scenario(name)).diagram for name in shipped_scenario_names()}
 
 

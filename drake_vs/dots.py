@@ -79,6 +79,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from drake_vs.verdicts import RunError
+
 #: A default palette (RGB, uint8): red, green, blue, yellow, magenta, cyan.
 DEFAULT_DOT_COLORS = np.array(
     [[255, 0, 0], [0, 255, 0], [0, 0, 255], [255, 255, 0], [255, 0, 255], [0, 255, 255]], dtype=np.uint8)
@@ -89,7 +91,7 @@ _EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
 _MERGE_MIN_PIXELS = 3
 
 
-class DotImageError(ValueError):
+class DotImageError(RunError, ValueError):
     """An image that cannot hold any dot (empty, all black, uniform, wrong type)."""
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from drake_vs.camera_frames import save_camera_frames
 from drake_vs.plotting import plot_joints, plot_run
 from drake_vs.simulation import SimulationResult
 
@@ -22,12 +23,10 @@ def write_results(result: SimulationResult, out: Path, plot: bool = True) -> lis
         title = f"{s.scenario}: {s.verdict} at t = {s.final_time:.2f} s (||s - s*|| = {s.final_error_norm:.2e})"
         plot_run(result.log, result.loop.believed_intrinsics, out / "plot.png", title=title)
         written.append(out / "plot.png")
-        arm = getattr(result.loop, "arm", None)
-        if arm is not None:
-            plot_joints(result.log, out / "joints.png", arm.joint_limits, result.loop.torque_limits, title=title)
+        robot = result.loop.robot
+        if robot is not None:
+            plot_joints(result.log, out / "joints.png", robot.arm.joint_limits, robot.torque_limits, title=title)
             written.append(out / "joints.png")
-        from drake_vs.camera_frames import save_camera_frames
-
         written += save_camera_frames(result, out)
     return written
 

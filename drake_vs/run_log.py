@@ -8,13 +8,13 @@ is the value held over ``[t_k, t_k + T)``.
 from __future__ import annotations
 
 import csv
-import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from drake_vs.se3 import relative_pose_vectors, theta_u_from_quaternion
+from drake_vs.se3 import relative_pose_vectors, rotation_matrix_from_quaternion, theta_u_from_quaternion
+from drake_vs.strict_json import write_json
 
 TWIST_COLUMNS = ("vx", "vy", "vz", "wx", "wy", "wz")
 
@@ -27,10 +27,13 @@ class RunLog:
         t: (K,) times (s).
         features: (K, 2N) normalized features ``x0, y0, x1, y1, ...``.
         desired_features: (2N,) s*.
-        twist: (K, 6) commanded camera twist ``[v; w]`` in C (m/s, rad/s).
+        twist: (K, 6) commanded camera twist ``V_C = [v; w]`` of C relative to the target, in C
+            (m/s, rad/s): the one computed from row k's sample (held over [t_k, t_k+1) when sampled).
         pose_WC, pose_WO: (K, 7) pose vectors ``[q; p]`` of the camera and target in W.
         p_OP: (N, 3) target points in O (m).
         pixels: (K, 2N) the features in pixels.
+        extra_columns: more log.csv columns (arms: joints, torques; rendered: validity ...).
+        camera_jacobian_condition: arms: (K, 1) condition number of J_rel(q) (not in log.csv).
     """
 
     t: np.ndarray
@@ -42,6 +45,7 @@ class RunLog:
     p_OP: np.ndarray
     pixels: np.ndarray
     extra_columns: dict[str, np.ndarray] = field(default_factory=dict)
+    camera_jacobian_condition: np.ndarray | None = None
 
     @property
     def num_points(self) -> int:
@@ -74,8 +78,6 @@ class RunLog:
     @property
     def depths(self) -> np.ndarray:
         """(K, N) depth Z of each point in the camera frame (m)."""
-        from drake_vs.se3 import rotation_matrix_from_quaternion
-
         pose_CO = self.pose_CO
         R = rotation_matrix_from_quaternion(pose_CO[:, :4])
         return np.einsum("kj,nj->kn", R[:, 2, :], self.p_OP) + pose_CO[:, 6:7]
@@ -178,15 +180,7 @@ class RunSummary:
         return d
 
     def write_json(self, path: Path) -> None:
-        Path(path).write_text(json.dumps(self.to_json_dict(), indent=2, default=_json_default) + "\n")
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serializable: {value!r}")
+        write_json(path, self.to_json_dict())
 
 
 def first_time_below(t: np.ndarray, values: np.ndarray, threshold: float, interpolate: bool) -> float | None:

@@ -12,9 +12,12 @@ Conventions (see docs/conventions.md):
   :func:`twist_from_spatial_velocity`.
 * A *theta-u* vector is the rotation angle (rad, in [0, pi]) times the unit axis.
 
-All functions work on plain floats/arrays; the quaternion functions also accept arrays of
-``dtype=object`` (AutoDiffXd or symbolic scalars) so that scalar-templated systems can use
-them.  Batched variants take a leading axis (K, ...).
+One quaternion kernel serves every caller: :func:`hamilton_product` and
+:func:`rotate_by_quaternion` are written on components, so the same arithmetic runs on Python
+floats (the per-sample paths, where NumPy calls on 4-vectors would cost more than the
+arithmetic), on AutoDiffXd scalars (the scalar-templated systems) and on NumPy arrays of any
+leading shape (the batched functions below).  Off the hot paths, use Drake's
+``RigidTransform_`` / ``RotationMatrix_``.
 """
 
 from __future__ import annotations
@@ -22,12 +25,71 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
+import pydrake.math as drake_math
 from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 
 POSE_VECTOR_SIZE = 7
 TWIST_SIZE = 6
+
+#: Below this rotation angle a = |w dt| (rad) the SE(3) exponential uses its Taylor series;
+#: with terms to a^8 the series is exact to double precision there, and above it the closed
+#: forms lose at most three digits to cancellation in (a - sin a).
+SERIES_ANGLE = 0.1
+
+
+def scalar_value(x) -> float:
+    """The float value of a float or AutoDiffXd scalar (its derivatives dropped)."""
+    return x.value() if hasattr(x, "value") else float(x)
+
+
+def scalar_math(x):
+    """``math`` for floats (fast), ``pydrake.math`` for AutoDiffXd / symbolic scalars (their
+    ``sqrt``, ``sin``, ``cos``)."""
+    return math if isinstance(x, (float, int, np.floating)) else drake_math
+
+
+# --------------------------------------------------------------------------- the kernel
+
+
+def hamilton_product(w1, x1, y1, z1, w2, x2, y2, z2):
+    """Components ``(w, x, y, z)`` of ``q1 ⊗ q2`` (floats, AutoDiffXd or arrays)."""
+    return (
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    )
+
+
+def rotate_by_quaternion(w, x, y, z, px, py, pz):
+    """Components of ``R(q) p`` for a unit quaternion ``q = (w, r)``, without forming R:
+    ``p + 2 w (r x p) + r x (2 r x p)``."""
+    tx = 2.0 * (y * pz - z * py)
+    ty = 2.0 * (z * px - x * pz)
+    tz = 2.0 * (x * py - y * px)
+    return (px + w * tx + (y * tz - z * ty),
+            py + w * ty + (z * tx - x * tz),
+            pz + w * tz + (x * ty - y * tx))
+
+
+def rotation_matrix_entries(w, x, y, z):
+    """The nine entries (row-major) of the rotation of ``q / |q|`` (``q`` need not be unit:
+    the formula divides by ``|q|^2``, which is how integrator drift of the norm is tolerated)."""
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    xs, ys, zs = x * s, y * s, z * s
+    wx, wy, wz = w * xs, w * ys, w * zs
+    xx, xy, xz = x * xs, x * ys, x * zs
+    yy, yz, zz = y * ys, y * zs, z * zs
+    return (1.0 - (yy + zz), xy - wz, xz + wy,
+            xy + wz, 1.0 - (xx + zz), yz - wx,
+            xz - wy, yz + wx, 1.0 - (xx + yy))
+
+
+def _components(q):
+    q = np.asarray(q)
+    return tuple(q[..., i] for i in range(q.shape[-1]))
 
 
 # --------------------------------------------------------------------------- quaternions
@@ -35,19 +97,7 @@ TWIST_SIZE = 6
 
 def quaternion_multiply(q1, q2):
     """Hamilton product ``q1 ⊗ q2`` of quaternions ``[w, x, y, z]`` (last axis, batched)."""
-    q1 = np.asarray(q1)
-    q2 = np.asarray(q2)
-    w1, x1, y1, z1 = q1[..., 0], q1[..., 1], q1[..., 2], q1[..., 3]
-    w2, x2, y2, z2 = q2[..., 0], q2[..., 1], q2[..., 2], q2[..., 3]
-    return np.stack(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ],
-        axis=-1,
-    )
+    return np.stack(hamilton_product(*_components(q1), *_components(q2)), axis=-1)
 
 
 def quaternion_conjugate(q):
@@ -56,25 +106,17 @@ def quaternion_conjugate(q):
     return np.concatenate([q[..., :1], -q[..., 1:]], axis=-1)
 
 
-def rotation_matrix_from_quaternion(q):
-    """3x3 rotation matrix of the unit quaternion ``q = [w, x, y, z]`` (batched on axis 0).
+def quaternion_left_matrix(q) -> np.ndarray:
+    """4x4 matrix Q with ``q ⊗ p = Q @ p`` (one float or AutoDiffXd quaternion)."""
+    w, x, y, z = q
+    return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
 
-    ``q`` need not be exactly unit: it is used as ``q / |q|`` (the matrix below is divided by
-    ``|q|^2``), which is how the FreeCamera tolerates integrator drift of the norm.
-    """
+
+def rotation_matrix_from_quaternion(q):
+    """3x3 rotation matrix of ``q / |q|`` for quaternions ``[w, x, y, z]`` (batched on the
+    leading axes; float or ``dtype=object`` entries)."""
     q = np.asarray(q)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    n2 = w * w + x * x + y * y + z * z
-    s = 2.0 / n2
-    R = np.stack(
-        [
-            1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y),
-            s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x),
-            s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y),
-        ],
-        axis=-1,
-    )
-    return R.reshape(q.shape[:-1] + (3, 3))
+    return np.stack(rotation_matrix_entries(*_components(q)), axis=-1).reshape(q.shape[:-1] + (3, 3))
 
 
 def quaternion_from_rotation_matrix(R) -> np.ndarray:
@@ -123,10 +165,14 @@ def rotation_angle_between(q_a, q_b):
 # --------------------------------------------------------------------------- pose vectors
 
 
-def pose_vector_from_rigid_transform(X_AB: RigidTransform) -> np.ndarray:
-    """``[qw, qx, qy, qz, px, py, pz]`` of a float RigidTransform (``w >= 0``)."""
-    q = quaternion_from_rotation_matrix(X_AB.rotation().matrix())
-    return np.concatenate([q, X_AB.translation()])
+def pose_vector_from_rigid_transform(X_AB) -> np.ndarray:
+    """``[qw, qx, qy, qz, px, py, pz]`` of a ``RigidTransform_`` (float or AutoDiffXd), with
+    ``w >= 0``."""
+    q = X_AB.rotation().ToQuaternion()
+    wxyz = [q.w(), q.x(), q.y(), q.z()]
+    if scalar_value(wxyz[0]) < 0:
+        wxyz = [-c for c in wxyz]
+    return np.array([*wxyz, *X_AB.translation()])
 
 
 def rigid_transform_from_pose_vector(pose) -> RigidTransform:
@@ -145,24 +191,52 @@ def relative_pose_vectors(pose_WA, pose_WB):
     pose_WB = np.asarray(pose_WB, dtype=float)
     q_WA = pose_WA[..., :4] / np.linalg.norm(pose_WA[..., :4], axis=-1, keepdims=True)
     q_WB = pose_WB[..., :4] / np.linalg.norm(pose_WB[..., :4], axis=-1, keepdims=True)
-    R_WA = rotation_matrix_from_quaternion(q_WA)
-    p_AB = np.einsum("...ji,...j->...i", R_WA, pose_WB[..., 4:] - pose_WA[..., 4:])
-    q_AB = quaternion_multiply(quaternion_conjugate(q_WA), q_WB)
+    q_AW = quaternion_conjugate(q_WA)
+    p_AB = np.stack(rotate_by_quaternion(*_components(q_AW), *_components(pose_WB[..., 4:] - pose_WA[..., 4:])),
+                    axis=-1)
+    q_AB = quaternion_multiply(q_AW, q_WB)
     q_AB = np.where(q_AB[..., :1] < 0, -q_AB, q_AB)
     return np.concatenate([q_AB, p_AB], axis=-1)
+
+
+def relative_rotation_and_position(pose_WA, pose_WB):
+    """``(R_AB, p_AB)`` of ``X_AB = X_WA^-1 X_WB`` from two pose vectors (one pair, float or
+    AutoDiffXd; the quaternions need not be unit).  Scalar arithmetic, then one array each:
+    cheaper than batched NumPy on 7-vectors."""
+    aw, ax, ay, az, apx, apy, apz = (pose_WA[i] for i in range(7))
+    bw, bx, by, bz, bpx, bpy, bpz = (pose_WB[i] for i in range(7))
+    # R_AB from conj(q_WA) ⊗ q_WB, whose squared norm |q_WA|^2 |q_WB|^2 the entries divide by.
+    R_AB = np.array(rotation_matrix_entries(*hamilton_product(aw, -ax, -ay, -az, bw, bx, by, bz))).reshape(3, 3)
+    # p_AB = R_WA^T (p_WB - p_WA): rotation by the conjugate of the normalized q_WA.
+    n = 1.0 / scalar_math(aw).sqrt(aw * aw + ax * ax + ay * ay + az * az)
+    p_AB = np.array(rotate_by_quaternion(aw * n, -ax * n, -ay * n, -az * n, bpx - apx, bpy - apy, bpz - apz))
+    return R_AB, p_AB
+
+
+def compose_pose_with_increment(pose_WA, q_AB, p_AB) -> np.ndarray:
+    """Pose vector of B in W given the pose vector of A in W and the increment ``X_AB``
+    (``q_AB`` a quaternion ``[w, x, y, z]``, ``p_AB`` in metres).  The quaternion of A is
+    normalized first.  Float or AutoDiffXd scalars."""
+    w1, x1, y1, z1 = (pose_WA[i] for i in range(4))
+    if isinstance(w1, np.floating):
+        w1, x1, y1, z1 = float(w1), float(x1), float(y1), float(z1)
+    n = 1.0 / scalar_math(w1).sqrt(w1 * w1 + x1 * x1 + y1 * y1 + z1 * z1)
+    w1, x1, y1, z1 = w1 * n, x1 * n, y1 * n, z1 * n
+    rx, ry, rz = rotate_by_quaternion(w1, x1, y1, z1, *p_AB)
+    return np.array([*hamilton_product(w1, x1, y1, z1, *q_AB), pose_WA[4] + rx, pose_WA[5] + ry, pose_WA[6] + rz])
 
 
 # --------------------------------------------------------------------------- twists
 
 
-def spatial_velocity_from_twist(twist) -> SpatialVelocity:
-    """Drake ``SpatialVelocity`` (``[w; v]``) from a camera twist ``[v; w]``."""
-    twist = np.asarray(twist)
-    return SpatialVelocity(w=twist[3:6], v=twist[0:3])
+def spatial_velocity_from_twist(V_C) -> SpatialVelocity:
+    """Drake ``SpatialVelocity`` (``[w; v]``) from a twist ``V_C = [v; w]`` (same frames)."""
+    V_C = np.asarray(V_C)
+    return SpatialVelocity(w=V_C[3:6], v=V_C[0:3])
 
 
 def twist_from_spatial_velocity(V: SpatialVelocity) -> np.ndarray:
-    """Camera twist ``[v; w]`` from a Drake ``SpatialVelocity`` (``[w; v]``)."""
+    """Twist ``[v; w]`` from a Drake ``SpatialVelocity`` (``[w; v]``) (same frames)."""
     return np.concatenate([V.translational(), V.rotational()])
 
 
@@ -188,45 +262,36 @@ def twist_transformation(X_AB: RigidTransform) -> np.ndarray:
     return V
 
 
-def _scalar_ops(x):
-    """``math`` for floats (fast), ``pydrake.math`` for AutoDiffXd / symbolic scalars."""
-    if isinstance(x, (float, int, np.floating)):
-        return math
-    import pydrake.math as drake_math
-
-    return drake_math
-
-
-def se3_exp_pose_increment(twist, dt):
-    """Pose increment ``X_C0C1 = exp(dt * twist^)`` of a frame moving with a constant body
-    twist ``[v; w]`` (expressed in the moving frame) for ``dt`` seconds.
+def se3_exp_pose_increment(V_C, dt):
+    """Pose increment ``X_C0C1 = exp(dt * V_C^)`` of a frame C moving with a constant body
+    twist ``V_C = [v; w]`` (of C, expressed in C) for ``dt`` seconds.
 
     Returns ``(q, p)``: tuples with the quaternion ``[w, x, y, z]`` of ``R_C0C1`` and the
-    position ``p_C0C1`` (m).  Closed form (the SE(3) exponential): ``R = exp([w dt]x)``,
-    ``p = V v dt``, ``V = I + (1 - cos a)/a^2 [phi]x + (a - sin a)/a^3 [phi]x^2`` with
-    ``phi = w dt`` and ``a = |phi|``.  Written in scalar arithmetic because it runs once
-    per controller sample (numpy calls cost about 1 us each on 3-vectors); it also accepts
-    AutoDiffXd scalars.
+    position ``p_C0C1`` (m).  Closed form (the SE(3) exponential): ``R = exp([phi]x)``,
+    ``p = V u``, ``V = I + c1 [phi]x + c2 [phi]x^2`` with ``phi = w dt``, ``u = v dt``,
+    ``a = |phi|``, ``c1 = (1 - cos a)/a^2 = 2 (sin(a/2)/a)^2`` (the half-angle form: no
+    cancellation) and ``c2 = (a - sin a)/a^3``, which cancels for small a and so is a Taylor
+    series below :data:`SERIES_ANGLE`.  Written in scalar arithmetic because it runs once per
+    controller sample; it also accepts AutoDiffXd scalars.
     """
-    vx, vy, vz, wx, wy, wz = (twist[i] for i in range(6))
+    vx, vy, vz, wx, wy, wz = (V_C[i] for i in range(6))
     if isinstance(vx, np.floating):
         vx, vy, vz, wx, wy, wz = (float(c) for c in (vx, vy, vz, wx, wy, wz))
     ax, ay, az = wx * dt, wy * dt, wz * dt
     ux, uy, uz = vx * dt, vy * dt, vz * dt
     a2 = ax * ax + ay * ay + az * az
-    if scalar_value(a2) < 1e-12:
-        # Taylor series: exact to double precision for a < 1e-6 (and no sqrt at 0 for AutoDiff).
-        c1 = 0.5 - a2 / 24.0
-        c2 = 1.0 / 6.0 - a2 / 120.0
-        sh = 0.5 - a2 / 48.0  # sin(a/2)/a
-        ch = 1.0 - a2 / 8.0
+    if scalar_value(a2) < SERIES_ANGLE * SERIES_ANGLE:
+        # Taylor series to a^8 (no sqrt at a = 0, so AutoDiff derivatives stay finite).
+        sh = 0.5 + a2 * (-1.0 / 48.0 + a2 * (1.0 / 3840.0 + a2 * (-1.0 / 645120.0 + a2 / 185794560.0)))
+        ch = 1.0 + a2 * (-1.0 / 8.0 + a2 * (1.0 / 384.0 + a2 * (-1.0 / 46080.0 + a2 / 10321920.0)))
+        c2 = 1.0 / 6.0 + a2 * (-1.0 / 120.0 + a2 * (1.0 / 5040.0 + a2 * (-1.0 / 362880.0 + a2 / 39916800.0)))
     else:
-        m = _scalar_ops(a2)
+        m = scalar_math(a2)
         a = m.sqrt(a2)
-        c1 = (1.0 - m.cos(a)) / a2
-        c2 = (a - m.sin(a)) / (a2 * a)
-        sh = m.sin(0.5 * a) / a
+        sh = m.sin(0.5 * a) / a  # sin(a/2)/a
         ch = m.cos(0.5 * a)
+        c2 = (a - m.sin(a)) / (a2 * a)
+    c1 = 2.0 * sh * sh  # (1 - cos a)/a^2 = 2 sin^2(a/2)/a^2
     # phi x u and phi x (phi x u)
     cx1 = ay * uz - az * uy
     cy1 = az * ux - ax * uz
@@ -237,74 +302,3 @@ def se3_exp_pose_increment(twist, dt):
     p = (ux + c1 * cx1 + c2 * cx2, uy + c1 * cy1 + c2 * cy2, uz + c1 * cz1 + c2 * cz2)
     q = (ch, sh * ax, sh * ay, sh * az)
     return q, p
-
-
-def scalar_value(x) -> float:
-    """The float value of a float or AutoDiffXd scalar (its derivatives dropped)."""
-    return x.value() if hasattr(x, "value") else float(x)
-
-
-def compose_pose_with_increment(pose_WA, q_AB, p_AB) -> np.ndarray:
-    """Pose vector of B in W given the pose vector of A in W and the increment ``X_AB``
-    (``q_AB`` a quaternion ``[w, x, y, z]``, ``p_AB`` in metres).  The quaternion of A is
-    normalized first.  Float or AutoDiffXd scalars."""
-    w1, x1, y1, z1 = (pose_WA[i] for i in range(4))
-    if isinstance(w1, np.floating):
-        w1, x1, y1, z1 = float(w1), float(x1), float(y1), float(z1)
-    n = _scalar_ops(w1).sqrt(w1 * w1 + x1 * x1 + y1 * y1 + z1 * z1)
-    w1, x1, y1, z1 = w1 / n, x1 / n, y1 / n, z1 / n
-    w2, x2, y2, z2 = q_AB
-    # p_WB = p_WA + R_WA p_AB, with R_WA p = p + 2 w (r x p) + 2 r x (r x p), r = (x, y, z).
-    px, py, pz = p_AB
-    tx = 2.0 * (y1 * pz - z1 * py)
-    ty = 2.0 * (z1 * px - x1 * pz)
-    tz = 2.0 * (x1 * py - y1 * px)
-    rx = px + w1 * tx + (y1 * tz - z1 * ty)
-    ry = py + w1 * ty + (z1 * tx - x1 * tz)
-    rz = pz + w1 * tz + (x1 * ty - y1 * tx)
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-            pose_WA[4] + rx,
-            pose_WA[5] + ry,
-            pose_WA[6] + rz,
-        ]
-    )
-
-
-def relative_rotation_and_position(pose_WA, pose_WB):
-    """``(R_AB, p_AB)`` of ``X_AB = X_WA^-1 X_WB`` from two pose vectors (one pair, float or
-    AutoDiffXd).  Scalar arithmetic then one array: cheaper than batched NumPy on 7-vectors."""
-    aw, ax, ay, az, apx, apy, apz = (pose_WA[i] for i in range(7))
-    bw, bx, by, bz, bpx, bpy, bpz = (pose_WB[i] for i in range(7))
-    # q_AB = conj(q_WA) ⊗ q_WB; the rotation formula divides by |q_AB|^2 = |q_WA|^2 |q_WB|^2.
-    w = aw * bw + ax * bx + ay * by + az * bz
-    x = aw * bx - ax * bw - ay * bz + az * by
-    y = aw * by + ax * bz - ay * bw - az * bx
-    z = aw * bz - ax * by + ay * bx - az * bw
-    s = 2.0 / (w * w + x * x + y * y + z * z)
-    xs, ys, zs = x * s, y * s, z * s
-    wx, wy, wz = w * xs, w * ys, w * zs
-    xx, xy, xz = x * xs, x * ys, x * zs
-    yy, yz, zz = y * ys, y * zs, z * zs
-    R_AB = np.array([
-        [1.0 - (yy + zz), xy - wz, xz + wy],
-        [xy + wz, 1.0 - (xx + zz), yz - wx],
-        [xz - wy, yz + wx, 1.0 - (xx + yy)],
-    ])
-    # p_AB = R_WA^T d = d - w t + r x t with t = 2 r x d, for the unit q_WA = (w, r) and
-    # d = p_WB - p_WA (rotation by the conjugate quaternion).
-    n = 1.0 / (aw * aw + ax * ax + ay * ay + az * az)
-    dx, dy, dz = bpx - apx, bpy - apy, bpz - apz
-    tx = 2.0 * n * (ay * dz - az * dy)
-    ty = 2.0 * n * (az * dx - ax * dz)
-    tz = 2.0 * n * (ax * dy - ay * dx)
-    p_AB = np.array([
-        dx - aw * tx + (ay * tz - az * ty),
-        dy - aw * ty + (az * tx - ax * tz),
-        dz - aw * tz + (ax * ty - ay * tx),
-    ])
-    return R_AB, p_AB

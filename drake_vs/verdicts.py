@@ -5,6 +5,12 @@ from __future__ import annotations
 from enum import Enum
 
 
+class RunError(RuntimeError):
+    """Raised by a system that refuses its input mid-run (e.g. a camera image no working camera
+    could produce): the simulation ends with the verdict ``error`` and this message, and the log
+    keeps every sample before it."""
+
+
 class Verdict(str, Enum):
     """Why a run stopped.
 

@@ -40,3 +40,50 @@ def random_rotation(rng):
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
     ])
+
+
+def autodiff_and_finite_difference_jacobians(system, inputs: dict, wrt: str, output, step: float = 1e-6,
+                                             time: float = 0.0):
+    """``(J_autodiff, J_central_difference)`` of ``output`` (an output port's name, or a function
+    ``(system, context) -> vector``) with respect to input port ``wrt``, at the input values
+    ``inputs`` (port name -> value) and ``time``, for a scalar-templated system: the AutoDiffXd
+    copy's derivatives against central differences of the float system."""
+    from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
+
+    evaluate = output if callable(output) else (lambda s, c: s.GetOutputPort(output).Eval(c))
+    ad = system.ToAutoDiffXd()
+    ad_context = ad.CreateDefaultContext()
+    ad_context.SetTime(time)
+    for name, value in inputs.items():
+        value = np.asarray(value, dtype=float)
+        ad.GetInputPort(name).FixValue(ad_context, InitializeAutoDiff(value).reshape(-1) if name == wrt else value)
+    J_ad = ExtractGradient(np.asarray(evaluate(ad, ad_context)))
+
+    context = system.CreateDefaultContext()
+    context.SetTime(time)
+    for name, value in inputs.items():
+        system.GetInputPort(name).FixValue(context, np.asarray(value, dtype=float))
+    x0 = np.asarray(inputs[wrt], dtype=float)
+    columns = []
+    for j in range(x0.size):
+        values = []
+        for sign in (1.0, -1.0):
+            x = x0.copy()
+            x[j] += sign * step
+            system.GetInputPort(wrt).FixValue(context, x)
+            values.append(np.array(evaluate(system, context)))
+        columns.append((values[0] - values[1]) / (2 * step))
+    return J_ad, np.column_stack(columns)
+
+
+def assert_png_drawn(path, size=None):
+    """A PNG that decodes, has the expected ``(width, height)`` if given, and is not blank: many
+    distinct colours, as a figure with curves and text has."""
+    from PIL import Image
+
+    with Image.open(path) as image:
+        assert image.format == "PNG"
+        if size is not None:
+            assert image.size == tuple(size), image.size
+        pixels = np.asarray(image.convert("RGB")).reshape(-1, 3)
+    assert len(np.unique(pixels, axis=0)) > 20, f"{path} is (almost) uniform"

@@ -7,7 +7,6 @@ from pydrake.common.schema import Transform
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from drake_vs import Verdict, load_scenario, puma560, scenario_with, simulate
-from drake_vs.arm_builder import mount_of
 from drake_vs.arm_model import ArmModel
 from drake_vs.interaction import interaction_matrix_from_features
 
@@ -59,7 +58,7 @@ def test_resolved_joint_motion_realizes_the_commanded_twist(eye_in_hand):
     """J_s qdot = L J_rel qdot equals L v: exactly for the IK's command (alpha = 1 away from
     limits), and up to the joint tracking error for the measured joint velocities."""
     log = eye_in_hand.log
-    arm = ArmModel(mount_of(eye_in_hand.scenario))
+    arm = ArmModel(eye_in_hand.scenario.robot.camera_mount(eye_in_hand.scenario.where("robot")))
     cols = log.extra_columns
     depths = log.depths
     command_errors, measured_errors = [], []
@@ -91,7 +90,7 @@ def test_start_at_a_wrist_singularity_ends_with_a_clear_verdict():
     base = load_scenario("puma_eye_in_hand")
     q0 = puma560.Q_READY.copy()
     q0[4] = 0.0  # joints 4 and 6 aligned
-    arm = ArmModel(mount_of(base))
+    arm = ArmModel(base.robot.camera_mount(base.where("robot")))
     X_WO = arm.X_WC(arm.context_at(q0)) @ RigidTransform(RollPitchYaw(np.radians([5, -5, 20])), [0.03, -0.02, 0.6])
     r = simulate(scenario_with(base, **{"robot.q_initial_deg": np.degrees(q0).tolist(), "robot.X_WO": Transform(X_WO),
                                         "simulation.duration": 4.0}))
@@ -117,7 +116,7 @@ def test_initial_configuration_errors_name_the_field():
 def test_last_commanded_joint_rate_is_the_ik_of_the_last_twist():
     r = simulate(scenario_with(load_scenario("puma_eye_in_hand"), **{"simulation.duration": 1.0}))
     cols = r.log.extra_columns
-    arm = ArmModel(mount_of(r.scenario))
+    arm = ArmModel(r.scenario.robot.camera_mount(r.scenario.where("robot")))
     for k in (len(r.log.t) - 2, len(r.log.t) - 1):
         qdot = np.array([cols[f"qdot_cmd{j}"][k] for j in range(6)])
         q = np.array([cols[f"q{j}"][k] for j in range(6)])

@@ -7,7 +7,6 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.analysis import Simulator
 
 from drake_vs import load_scenario, puma560
-from drake_vs.arm_builder import mount_of
 from drake_vs.arm_model import EYE_IN_HAND, EYE_TO_HAND, ArmModel, Mount
 from drake_vs.interaction import interaction_matrix_from_features
 from drake_vs.projection import project_points
@@ -15,6 +14,13 @@ from drake_vs.se3 import rigid_transform_from_pose_vector
 from drake_vs.systems.arm_frame_poses import ArmFramePoses
 from drake_vs.systems.resolved_rate_ik import IK_OK, IK_STUCK, ResolvedRateIK
 from drake_vs.systems.visual_computed_torque import VisualComputedTorque
+
+from conftest import autodiff_and_finite_difference_jacobians
+
+
+def _mount_of(scenario):
+    return scenario.robot.camera_mount(scenario.where("robot"))
+
 
 X_EC = RigidTransform(RollPitchYaw(0, 0, -np.pi / 2), [0, 0, 0.1])
 EYE_IN_HAND_MOUNT = Mount(EYE_IN_HAND, X_EC, RigidTransform(RollPitchYaw(-np.pi / 2, 0, -np.pi / 2), [1.196, -0.150, 0.657]))
@@ -75,7 +81,7 @@ def test_resolved_rate_scales_down_at_velocity_and_position_limits():
 def test_visual_computed_torque_produces_the_commanded_feature_acceleration(kind, rng):
     """tau applied to the plant gives qddot with J_s qddot + Jdot_s qdot = -Kd e' - Kp e (in the
     range of J_s), checked by finite differences of the features along the resulting motion."""
-    mount = EYE_IN_HAND_MOUNT if kind == EYE_IN_HAND else mount_of(load_scenario("puma_eye_to_hand"))
+    mount = EYE_IN_HAND_MOUNT if kind == EYE_IN_HAND else _mount_of(load_scenario("puma_eye_to_hand"))
     arm = ArmModel(mount)
     q = puma560.Q_READY + rng.uniform(-0.05, 0.05, 6)
     qdot = rng.uniform(-0.2, 0.2, 6)
@@ -93,6 +99,8 @@ def test_visual_computed_torque_produces_the_commanded_feature_acceleration(kind
     for name, value in (("features", s), ("depths", Z), ("desired_features", s_star), ("robot_state", np.r_[q, qdot])):
         vct.GetInputPort(name).FixValue(context, value)
     tau = vct.GetOutputPort("actuation").Eval(context)
+    # Drake clamps actuation at the effort limits: the identity below holds only inside them.
+    assert np.all(np.abs(tau) < arm.torque_limits), (tau, arm.torque_limits)
     # The plant's forward dynamics under tau (the same model, with damping and rotor inertia).
     plant = arm.plant
     plant_context = arm.context_at(q, qdot)
@@ -125,3 +133,7 @@ def test_visual_computed_torque_autodiff_copy_agrees(rng):
         ad.GetInputPort(name).FixValue(c2, value)
     tau_ad = np.array([v.value() for v in ad.GetOutputPort("actuation").Eval(c2)])
     np.testing.assert_allclose(tau_ad, vct.GetOutputPort("actuation").Eval(c1), rtol=1e-6, atol=1e-6)
+    # d tau / d x by AutoDiff against central differences (the law itself takes a 1e-6 forward
+    # difference for Jdot, so the outer step is larger and the tolerance looser).
+    J_ad, J_fd = autodiff_and_finite_difference_jacobians(vct, inputs, "robot_state", "actuation", step=1e-5)
+    np.testing.assert_allclose(J_ad, J_fd, atol=1e-4 * np.abs(J_fd).max())

@@ -11,6 +11,8 @@ import pytest
 from drake_vs.cli import main
 from drake_vs.run_log import read_log_csv
 
+from conftest import assert_png_drawn
+
 
 def test_simulate_writes_log_summary_and_plot(tmp_path, capsys):
     assert main(["simulate", "tutorial4pts", "--out", str(tmp_path)]) == 0
@@ -32,8 +34,7 @@ def test_simulate_writes_log_summary_and_plot(tmp_path, capsys):
     np.testing.assert_allclose([cols["theta_u_CO_x"][0], cols["theta_u_CO_y"][0], cols["theta_u_CO_z"][0]],
                                np.radians([10, -10, 50]), atol=1e-9)
     assert summary["time_error_below_1e-6"] == pytest.approx(cols["t"][np.argmax(cols["error_norm"] < 1e-6)])
-    png = (tmp_path / "plot.png").read_bytes()
-    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
+    assert_png_drawn(tmp_path / "plot.png")
 
 
 def test_bad_scenario_exits_with_a_message(tmp_path, capsys):
@@ -52,7 +53,7 @@ def test_graph_writes_dot_and_images(tmp_path):
         assert name in dot
     if shutil.which("dot"):
         assert (tmp_path / "loop.svg").read_text().lstrip().startswith("<?xml")
-        assert (tmp_path / "loop.png").read_bytes()[:4] == b"\x89PNG"
+        assert_png_drawn(tmp_path / "loop.png")
 
 
 def test_console_script_is_installed(tmp_path):

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import EventStatus
 
-from conftest import expm_twist
 from drake_vs import Verdict, load_scenario, scenario_with, simulate
-from drake_vs.builder import build_kinematic_loop
+from drake_vs.loops import build_free_camera_loop
 from drake_vs.se3 import rigid_transform_from_pose_vector
 from drake_vs.simulation import make_simulator
+
+from conftest import expm_twist
 
 TUTORIAL = load_scenario("tutorial4pts")
 THREE_POINTS = [[-0.1, -0.1, 0.0], [0.1, -0.1, 0.0], [0.0, 0.12, 0.0]]
@@ -36,13 +37,14 @@ def test_sampled_law_holds_twist_and_moves_camera_by_its_exponential():
         "simulation.integrator.integration_scheme": "runge_kutta5", "simulation.integrator.accuracy": 1e-12,
         "simulation.integrator.max_step_size": 0.007,
     })
-    loop = build_kinematic_loop(s)
+    loop = build_free_camera_loop(s)
+    controller, camera = loop.controller.system, loop.free_camera.camera
     simulator = make_simulator(loop)
     samples = []
 
     def record(context):
-        twist = loop.controller.camera_twist_output.Eval(loop.controller.GetMyContextFromRoot(context)).copy()
-        pose = loop.free_camera.camera_pose_output.Eval(loop.free_camera.GetMyContextFromRoot(context)).copy()
+        twist = controller.camera_twist_output.Eval(controller.GetMyContextFromRoot(context)).copy()
+        pose = camera.camera_pose_output.Eval(camera.GetMyContextFromRoot(context)).copy()
         samples.append((context.get_time(), twist, pose))
         return EventStatus.Succeeded()
 

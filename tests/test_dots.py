@@ -8,8 +8,18 @@ import numpy as np
 import pytest
 
 from drake_vs.dots import (
-    DEFAULT_DOT_COLORS, DotDetector, DotDetectorParams, DotImageError, check_dot_colors, check_image,
-    classify_colors, detect_dots, dot_hues, draw_dots, sample_depths, tracking_windows,
+    DEFAULT_DOT_COLORS,
+    DotDetector,
+    DotDetectorParams,
+    DotImageError,
+    check_dot_colors,
+    check_image,
+    classify_colors,
+    detect_dots,
+    dot_hues,
+    draw_dots,
+    sample_depths,
+    tracking_windows,
 )
 
 H, W = 480, 640

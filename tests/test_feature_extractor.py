@@ -20,8 +20,15 @@ import numpy as np
 import pytest
 from pydrake.common.value import Value
 from pydrake.geometry import (
-    Box, ClippingRange, ColorRenderCamera, Cylinder, DepthRange, DepthRenderCamera, MakeRenderEngineVtk,
-    RenderCameraCore, RenderEngineVtkParams,
+    Box,
+    ClippingRange,
+    ColorRenderCamera,
+    Cylinder,
+    DepthRange,
+    DepthRenderCamera,
+    MakeRenderEngineVtk,
+    RenderCameraCore,
+    RenderEngineVtkParams,
 )
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
@@ -35,7 +42,8 @@ from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U, RgbdSensor
 from drake_vs.dots import DEFAULT_DOT_COLORS, DotDetections, DotImageError, draw_dots
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.projection import project_points
-from drake_vs.systems.feature_extractor import VTK_PIXEL_OFFSET, FeatureExtractor, render_camera_info
+from drake_vs.rendering import VTK_PIXEL_OFFSET, render_camera_info
+from drake_vs.systems.feature_extractor import FeatureExtractor
 
 K = CameraIntrinsics(fx=600.0, fy=600.0, cx=319.5, cy=239.5, width=640, height=480)
 COLORS = DEFAULT_DOT_COLORS[:5]

@@ -5,9 +5,10 @@ import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 
-from conftest import expm_twist, random_rotation
 from drake_vs.se3 import pose_vector_from_rigid_transform, quaternion_from_rotation_matrix
 from drake_vs.systems import FreeCamera
+
+from conftest import autodiff_and_finite_difference_jacobians, expm_twist, random_rotation
 
 
 def _pose_of(T):
@@ -88,6 +89,14 @@ def test_autodiff_copy_agrees(start):
     ref_context = ref.CreateDefaultContext()
     ref.camera_twist_input.FixValue(ref_context, twist)
     np.testing.assert_allclose(xdot, ref.EvalTimeDerivatives(ref_context).CopyToVector(), atol=1e-15)
+    # Derivatives: of the ODE's right-hand side, and of the exact hold's pose 0.03 s into a period.
+    J_ad, J_fd = autodiff_and_finite_difference_jacobians(
+        ref, {"camera_twist": twist}, "camera_twist", lambda s, c: s.EvalTimeDerivatives(c).CopyToVector())
+    np.testing.assert_allclose(J_ad, J_fd, atol=1e-9)
+    J_ad, J_fd = autodiff_and_finite_difference_jacobians(
+        FreeCamera(pose, hold_period=0.04), {"camera_twist": twist}, "camera_twist", "camera_pose", time=0.03)
+    np.testing.assert_allclose(J_ad, J_fd, atol=1e-9)
+    assert np.abs(J_fd).max() > 1e-3  # the pose does depend on the twist within the period
 
 
 def test_bad_arguments():

@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_vs.control_law import DepthMode
+from drake_vs.control_law import IbvsParameters
 from drake_vs.interaction import interaction_matrix
 from drake_vs.systems import IbvsController
-from drake_vs.systems.ibvs_controller import IbvsParameters
+
+from conftest import autodiff_and_finite_difference_jacobians
 
 
 def _inputs(rng, n=4):
@@ -97,7 +98,7 @@ def test_saturation_and_damping_through_the_system(rng):
     assert np.linalg.norm(twist[:3]) == pytest.approx(min(0.05, np.linalg.norm(raw[:3])))
 
 
-def test_autodiff_copy_agrees(rng):
+def test_autodiff_copy_agrees_in_value_and_derivatives(rng):
     inputs = _inputs(rng)
     controller = IbvsController(4, IbvsParameters(gain=0.5, period=0.0))
     ad = controller.ToAutoDiffXd()
@@ -106,10 +107,13 @@ def test_autodiff_copy_agrees(rng):
     _fix(ad, c2, inputs)
     twist_ad = [v.value() for v in ad.GetOutputPort("camera_twist").Eval(c2)]
     np.testing.assert_allclose(twist_ad, controller.camera_twist_output.Eval(c1), atol=1e-12)
+    for wrt in ("features", "depths"):  # d twist / d s and d twist / d Z: what Linearize uses
+        J_ad, J_fd = autodiff_and_finite_difference_jacobians(controller, inputs, wrt, "camera_twist")
+        np.testing.assert_allclose(J_ad, J_fd, atol=1e-7 * np.abs(J_fd).max())
 
 
 @pytest.mark.parametrize("kwargs,match", [
-    (dict(gain=0.0), "gain must be positive"), (dict(gain=-1.0), "gain must be positive"),
+    (dict(gain=0.0), "gain: must be positive"), (dict(gain=-1.0), "gain: must be positive"),
     (dict(gain=1.0, period=-0.1), "period"), (dict(gain=1.0, depth_mode="bogus"), "bogus"),
     (dict(gain=1.0, max_linear_speed=0.0), "max_linear_speed"),
     (dict(gain=1.0, depth_mode="constant"), "constant_depth"),
@@ -122,4 +126,3 @@ def test_bad_parameters(kwargs, match):
 def test_needs_three_points():
     with pytest.raises(ValueError, match="at least 3 points"):
         IbvsController(2, IbvsParameters(gain=1.0))
-    assert DepthMode("mean") is DepthMode.MEAN

@@ -3,8 +3,6 @@
 import numpy as np
 import pytest
 
-from conftest import expm_twist
-from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.interaction import (
     analyze_interaction_matrix,
     interaction_matrix,
@@ -12,6 +10,9 @@ from drake_vs.interaction import (
     interaction_matrix_pixels,
     point_interaction_matrices,
 )
+from drake_vs.intrinsics import CameraIntrinsics
+
+from conftest import expm_twist
 
 
 def features_after_camera_motion(p_CP, twist, dt):

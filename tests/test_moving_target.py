@@ -2,13 +2,14 @@
 
 import numpy as np
 import pytest
+from pydrake.math import RigidTransform, RollPitchYaw
 
-from conftest import expm_twist
 from drake_vs import Verdict, load_scenario, scenario_with, simulate
 from drake_vs.interaction import interaction_matrix_from_features
 from drake_vs.se3 import pose_vector_from_rigid_transform, rigid_transform_from_pose_vector
 from drake_vs.systems.moving_target import MovingTarget
-from pydrake.math import RigidTransform, RollPitchYaw
+
+from conftest import expm_twist
 
 
 def test_moving_target_pose_is_the_exponential_of_its_twist():

@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
-from conftest import random_rotation
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.se3 import pose_vector_from_rigid_transform
 from drake_vs.systems import PointCamera
+
+from conftest import autodiff_and_finite_difference_jacobians, random_rotation
 
 K = CameraIntrinsics(fx=800.0, fy=780.0, cx=319.5, cy=239.5, width=640, height=480, skew=1.0)
 
@@ -61,6 +62,10 @@ def test_autodiff_copy_agrees(rng):
         system.GetInputPort("target_pose").FixValue(context, identity)
     f_ad = [v.value() for v in ad.GetOutputPort("features").Eval(c2)]
     np.testing.assert_allclose(f_ad, camera.features_output.Eval(c1), atol=1e-15)
+    inputs = {"camera_pose": pose_WC, "target_pose": [0.9, 0.1, -0.3, 0.2, 0.05, -0.02, 0.1]}
+    for output in ("features", "depths"):  # derivatives with respect to the camera pose vector
+        J_ad, J_fd = autodiff_and_finite_difference_jacobians(camera, inputs, "camera_pose", output)
+        np.testing.assert_allclose(J_ad, J_fd, atol=1e-8 * np.abs(J_fd).max())
 
 
 def test_bad_points():

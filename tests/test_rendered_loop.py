@@ -6,7 +6,9 @@ from pydrake.systems.analysis import Simulator
 
 from drake_vs import Verdict, load_scenario, scenario_with, simulate
 from drake_vs.camera_frames import save_camera_frames
-from drake_vs.simulation import build_loop
+from drake_vs.loops import build_loop
+
+from conftest import assert_png_drawn
 
 DEMO = load_scenario("puma_rendered")
 # A start with dot 1 (green) cut by the right border: cMo = (0.14, -0.03, 0.62) m, 36 deg.
@@ -23,7 +25,7 @@ def _first_frame(scenario):
     simulator = Simulator(loop.diagram)
     simulator.Initialize()  # the extractor samples at initialization
     context = simulator.get_context()
-    fe, cam = loop.feature_extractor, loop.point_camera
+    fe, cam = loop.rendered.extractor, loop.point_camera
     return (loop, fe.pixels_output.Eval(fe.GetMyContextFromRoot(context)).reshape(-1, 2),
             cam.pixels_output.Eval(cam.GetMyContextFromRoot(context)).reshape(-1, 2),
             fe.valid_output.Eval(fe.GetMyContextFromRoot(context)),
@@ -54,7 +56,8 @@ def test_demo_converges_within_a_pixel_and_millimetres(demo, tmp_path):
     # The frames: start, middle, end.
     written = save_camera_frames(demo, tmp_path)
     assert [p.name for p in written] == ["frame_start.png", "frame_middle.png", "frame_end.png"]
-    assert all(p.stat().st_size > 5000 for p in written)
+    for p in written:
+        assert_png_drawn(p, size=(640, 480))
 
 
 def test_a_dot_cut_by_the_border_is_invalid_and_stops_the_run_with_a_verdict():
@@ -81,15 +84,16 @@ def test_tracking_keeps_dot_identities_through_a_quarter_turn_about_the_optical_
     """Joint 6 turns the flange camera about its optical axis: 90 deg in 3 deg frames."""
     loop = build_loop(DEMO)
     context = loop.diagram.CreateDefaultContext()
-    plant_context = loop.plant.GetMyMutableContextFromRoot(context)
-    fe, cam = loop.feature_extractor, loop.point_camera
+    plant, model = loop.robot.plant, loop.robot.model_instance
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    fe, cam = loop.rendered.extractor, loop.point_camera
     fe_context = fe.GetMyMutableContextFromRoot(context)
     cam_context = cam.GetMyContextFromRoot(context)
     q = np.radians([0.0, 45.0, -180.0, 0.0, 45.0, 0.0])  # the goal: dots near the image corners
     first = None
     for step, angle in enumerate(np.radians(np.arange(0.0, 90.1, 3.0))):
         q[5] = angle
-        loop.plant.SetPositions(plant_context, loop.model_instance, q)
+        plant.SetPositions(plant_context, model, q)
         sample = fe.measure(fe_context)
         fe_context.get_mutable_abstract_state(fe._state_index).set_value(sample)  # what its update does
         assert sample.valid.all(), sample.detections.summary()
@@ -115,7 +119,7 @@ def test_rendered_log_rows_pair_each_frame_with_its_twist_and_depths(depth_sourc
     depths = np.column_stack([log.extra_columns[f"Z_measured{i}"] for i in range(4)])
     assert np.isfinite(depths).all()
     for k in range(len(log.t)):
-        twist, _ = r.loop.controller.law_on(log.features[k], depths[k], r.loop.desired_features, r.loop.desired_depths)
+        twist, _ = r.loop.controller.system.law_on(log.features[k], depths[k], r.loop.desired_features, r.loop.desired_depths)
         np.testing.assert_allclose(log.twist[k], twist, atol=1e-12)
     true = np.column_stack([log.extra_columns[f"{c}_true{i}"] for i in range(4) for c in "xy"])
     assert np.abs(log.features - true).max() * r.loop.intrinsics.fx < 0.5  # frame k, not k - 1

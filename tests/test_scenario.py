@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from drake_vs.builder import desired_measurement
+from drake_vs.loops import desired_measurement
 from drake_vs.scenario import (
     ScenarioError,
     derive_geometry,
@@ -39,7 +39,7 @@ def test_world_form_gives_the_same_initial_condition():
   X_WC_desired: {translation: [0, 0, 0]}
 """ + "controller:" + BASE.split("controller:")[1]
     # Choose the world-form camera poses so that cMo matches the camera form.
-    from pydrake.common.schema import Rotation, Transform
+    from pydrake.common.schema import Transform
     from pydrake.math import RigidTransform, RollPitchYaw
 
     X_WO = RigidTransform(RollPitchYaw(np.radians([10, 20, 30])), [0.3, -0.2, 0.1])
@@ -120,15 +120,15 @@ def test_scenario_with_validates():
 
 
 def test_every_schema_field_is_documented():
-    import dataclasses
     from pathlib import Path
 
+    from pydrake.systems.analysis import SimulatorConfig
+
     from drake_vs import scenario as sc
+    from drake_vs.scenario.loading import schema_fields
 
     doc = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
     for schema in (sc.Scenario, sc.CameraConfig, sc.TargetConfig, sc.PosesConfig, sc.ControllerConfig,
-                   sc.SimulationConfig, sc.IntegratorConfig, sc.RobotConfig, sc.SensorConfig,
-                   sc.CalibrationErrorConfig):
-        for f in dataclasses.fields(schema):
-            if f.metadata.get("yaml", True):
-                assert f"`{f.name}" in doc or f".{f.name}`" in doc, f"{schema.__name__}.{f.name} missing from docs/scenarios.md"
+                   sc.SimulationConfig, SimulatorConfig, sc.RobotConfig, sc.SensorConfig, sc.CalibrationErrorConfig):
+        for name in schema_fields(schema):
+            assert f"`{name}" in doc or f".{name}`" in doc, f"{schema.__name__}.{name} missing from docs/scenarios.md"

@@ -1,10 +1,11 @@
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_vs import se3
 
 from conftest import expm_twist, homogeneous, random_rotation
-from drake_vs import se3
 
 
 def test_theta_u_round_trip_and_against_drake(rng):
@@ -78,3 +79,31 @@ def test_twist_transformation_by_finite_differences(rng):
     w_hat = (dT_A[:3, :3] - dT_A[:3, :3].T) / (2 * eps)
     twist_A = np.r_[dT_A[:3, 3] / eps, w_hat[2, 1], w_hat[0, 2], w_hat[1, 0]]
     np.testing.assert_allclose(se3.twist_transformation(X_AB) @ twist_B, twist_A, atol=1e-5)
+
+
+@pytest.mark.parametrize("angle", np.geomspace(1e-8, 1e-2, 25))
+def test_se3_exponential_near_its_series_switch_matches_expm_to_rounding(angle, rng):
+    """Small rotations a = |w dt| in [1e-8, 1e-2], on both sides of the series switch: the
+    closed form keeps full precision (the direct (a - sin a)/a^3 lost ~5 digits at a = 1e-6)."""
+    for _ in range(5):
+        axis = rng.normal(size=3)
+        twist = np.r_[rng.normal(size=3), angle * axis / np.linalg.norm(axis)]
+        q, p = se3.se3_exp_pose_increment(twist, 1.0)
+        T = expm_twist(twist, 1.0)
+        np.testing.assert_allclose(se3.rotation_matrix_from_quaternion(np.array(q)), T[:3, :3], rtol=0, atol=2e-16)
+        np.testing.assert_allclose(p, T[:3, 3], rtol=0, atol=4e-16 * np.linalg.norm(twist[:3]))
+        assert abs(np.linalg.norm(q) - 1.0) < 4e-16
+
+
+def test_theta_u_near_pi_with_random_axes(rng):
+    """Rotations of pi - d about random axes, d from 1e-10 to 1e-3: the angle and the axis
+    (up to its sign at exactly pi) come back to rounding."""
+    for d in np.geomspace(1e-10, 1e-3, 15):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        angle = np.pi - d
+        R = RotationMatrix(AngleAxis(angle, axis)).matrix()
+        tu = se3.theta_u_from_rotation_matrix(R)
+        assert abs(np.linalg.norm(tu) - angle) < 1e-12
+        np.testing.assert_allclose(tu / np.linalg.norm(tu), axis, atol=1e-8)
+        np.testing.assert_allclose(se3.rotation_matrix_from_quaternion(se3.quaternion_from_theta_u(tu)), R, atol=1e-14)

@@ -6,21 +6,22 @@ import json
 import numpy as np
 import pytest
 
-from drake_vs import Verdict, load_scenario, scenario_with, simulate
+from drake_vs import load_scenario, scenario_with, simulate
 from drake_vs.analysis.linearization import linearize_continuous_loop, linearize_sampled_loop, sampled_gain_bound
 from drake_vs.analysis.local import local_conditions
 from drake_vs.analysis.lyapunov import lyapunov_along_run
 from drake_vs.analysis.region import Perturbation, SweepSpec, perturbed_X_CO, run_sweep
-from drake_vs.builder import build_kinematic_loop
-from drake_vs.interaction import interaction_matrix_from_features
+from drake_vs.loops import build_free_camera_loop
 from drake_vs.se3 import compose_pose_with_increment, pose_vector_from_rigid_transform, se3_exp_pose_increment
+
+from conftest import assert_png_drawn
 
 TUTORIAL = load_scenario("tutorial4pts")
 CONSTANT_DEPTH = scenario_with(TUTORIAL, **{"controller.depth": "constant", "controller.constant_depth": 0.5})
 
 
 def test_local_condition_holds_for_tutorial4pts():
-    loop = build_kinematic_loop(TUTORIAL)
+    loop = build_free_camera_loop(TUTORIAL)
     lc = local_conditions(loop.desired_features, loop.desired_depths, 0.5, "current")
     assert lc.locally_stable and lc.rank == 6 and lc.null_space_dimension == 2
     np.testing.assert_allclose(lc.eig_Lhat_pinv_L, np.ones(6), atol=1e-12)
@@ -72,7 +73,7 @@ def _error_growth(scenario, gain, samples=100):
     """||e|| after ``samples`` periods / ||e|| at the start, from a small perturbation."""
     s = scenario_with(scenario, **{"controller.gain": gain, "simulation.duration": samples * 0.04,
                                    "simulation.stop_tolerance": 1e-300, "simulation.max_depth_ratio": 1e6})
-    loop = build_kinematic_loop(s)
+    loop = build_free_camera_loop(s)
     q, p = se3_exp_pose_increment(1e-4 * np.array([1.0, -0.5, 0.3, 0.2, 0.4, -1.0]), 1.0)
     start = compose_pose_with_increment(pose_vector_from_rigid_transform(loop.geometry.X_WC_desired), q, p)
     r = simulate(s, loop=loop, initial_pose_WC=start)
@@ -110,7 +111,7 @@ def test_lyapunov_decreases_for_current_depth_and_detects_growth_otherwise():
 
 
 def test_perturbation_geometry():
-    X = perturbed_X_CO(build_kinematic_loop(TUTORIAL).geometry.X_CO_desired, Perturbation(roll_deg=90, depth_ratio=2.0))
+    X = perturbed_X_CO(build_free_camera_loop(TUTORIAL).geometry.X_CO_desired, Perturbation(roll_deg=90, depth_ratio=2.0))
     np.testing.assert_allclose(X.translation(), [0, 0, 1.5], atol=1e-12)
     np.testing.assert_allclose(X.rotation().matrix(), [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-12)
 
@@ -146,8 +147,10 @@ def test_analyze_cli_writes_the_report(tmp_path):
     assert data["continuous_linearization"]["max_abs_drake_minus_closed_form"] < 1e-6
     assert data["sampled_linearization"]["gain_bound"] == pytest.approx(50.0)
     assert data["region_of_attraction"]["counts"]["current"] == {"converged": 1, "camera_retreat": 1}
-    for name in ("stability.md", "eigenvalues.png", "lyapunov.png", "region.png"):
-        assert (tmp_path / name).stat().st_size > 0
+    md = (tmp_path / "stability.md").read_text()
+    assert "## Local conditions at the goal" in md and "Region of attraction" in md
+    for name in ("eigenvalues.png", "lyapunov.png", "region.png"):
+        assert_png_drawn(tmp_path / name)
 
 
 def test_arm_level_linearization_of_visual_computed_torque_matches_closed_form():

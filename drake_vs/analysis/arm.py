@@ -18,16 +18,17 @@ against gravity.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import Linearize
 
 from drake_vs.analysis.linearization import finite_difference_state_matrix
-from drake_vs.analysis.local import _sorted
+from drake_vs.analysis.local import sorted_eigenvalues
 from drake_vs.arm_model import solve_configuration
-from drake_vs.scenario import Scenario, _transform, scenario_with
+from drake_vs.loops import Loop, build_arm_loop
+from drake_vs.scenario import Scenario, checked_transform, scenario_with
 
 
 @dataclass(frozen=True)
@@ -60,16 +61,12 @@ class ArmLinearization:
     note: str = ""
 
 
-def equilibrium_configuration(loop) -> np.ndarray:
-    X_CO = _transform(loop.scenario, "poses.X_CO_desired", loop.scenario.poses.X_CO_desired)
-    return solve_configuration(loop.arm, X_CO, loop.q_initial)
+def equilibrium_configuration(loop: Loop) -> np.ndarray:
+    X_CO = checked_transform(loop.scenario.where("poses.X_CO_desired"), loop.scenario.poses.X_CO_desired)
+    return solve_configuration(loop.robot.arm, X_CO, loop.robot.q_initial)
 
 
 def linearize_arm_loop(scenario: Scenario, step: float = 1e-6) -> ArmLinearization:
-    from dataclasses import replace
-
-    from drake_vs.arm_builder import build_arm_loop
-
     if scenario.sensor.kind == "rendered":
         # Rendered centroids are quantized to the pixel grid: differences of 1e-5 through them
         # see no feedback at all.  Linearize the same loop with the ideal camera.
@@ -84,14 +81,15 @@ def linearize_arm_loop(scenario: Scenario, step: float = 1e-6) -> ArmLinearizati
         loop = build_arm_loop(s, continuous_torque_law=True)
         q_star = equilibrium_configuration(loop)
         context = loop.diagram.CreateDefaultContext()
-        plant_context = loop.plant.GetMyMutableContextFromRoot(context)
-        loop.plant.SetPositions(plant_context, loop.model_instance, q_star)
-        loop.plant.SetVelocities(plant_context, loop.model_instance, np.zeros(6))
+        plant, model = loop.robot.plant, loop.robot.model_instance
+        plant_context = plant.GetMyMutableContextFromRoot(context)
+        plant.SetPositions(plant_context, model, q_star)
+        plant.SetVelocities(plant_context, model, np.zeros(6))
         A = Linearize(loop.diagram, context, equilibrium_check_tolerance=1e-6).A()
         A_fd = finite_difference_state_matrix(loop.diagram, context, step)
-        eig = _sorted(np.linalg.eigvals(A))
+        eig = sorted_eigenvalues(np.linalg.eigvals(A))
         roots = np.roots([1.0, r.feature_kd, r.feature_kp]).astype(complex)
-        closed = _sorted(np.repeat(roots, 6))
+        closed = sorted_eigenvalues(np.repeat(roots, 6))
         slowest = complex(eig[np.argmax(eig.real)])
         return ArmLinearization(
             kind="continuous", q_star=q_star, eigenvalues=eig, stable=bool(np.all(eig.real < 0)),
@@ -106,8 +104,6 @@ def one_frame_map(scenario: Scenario, step: float = 1e-5) -> ArmLinearization:
     """The resolved-rate loop's map over one frame period, by central differences of simulated
     frames around the equilibrium (the discrete plant's q, v, the commanded displacement and
     the held joint rate: 24 states)."""
-    from drake_vs.arm_builder import build_arm_loop
-
     if not scenario.robot.plant_time_step > 0:
         scenario = scenario_with(scenario, **{"robot.plant_time_step": scenario.robot.torque_period})
     loop = build_arm_loop(scenario)
@@ -115,19 +111,20 @@ def one_frame_map(scenario: Scenario, step: float = 1e-5) -> ArmLinearization:
     T = scenario.controller.period
     n = 6
     displacement = loop.diagram.GetSubsystemByName("commanded_displacement")
+    robot = loop.robot
+    plant, model, ik, commanded = robot.plant, robot.model_instance, robot.ik, robot.commanded_position
 
     def set_state(context, z):
-        plant_context = loop.plant.GetMyMutableContextFromRoot(context)
-        loop.plant.SetPositions(plant_context, loop.model_instance, z[:n])
-        loop.plant.SetVelocities(plant_context, loop.model_instance, z[n:2 * n])
-        displacement.set_integral_value(displacement.GetMyMutableContextFromRoot(context), z[2 * n:3 * n] - loop.q_initial)
-        loop.ik.set_joint_velocity_command(loop.ik.GetMyMutableContextFromRoot(context), z[3 * n:4 * n])
+        plant_context = plant.GetMyMutableContextFromRoot(context)
+        plant.SetPositions(plant_context, model, z[:n])
+        plant.SetVelocities(plant_context, model, z[n:2 * n])
+        displacement.set_integral_value(displacement.GetMyMutableContextFromRoot(context), z[2 * n:3 * n] - robot.q_initial)
+        ik.set_joint_velocity_command(ik.GetMyMutableContextFromRoot(context), z[3 * n:4 * n])
 
     def get_state(context):
-        plant_context = loop.plant.GetMyContextFromRoot(context)
-        x = loop.plant.GetPositionsAndVelocities(plant_context, loop.model_instance)
-        q_d = loop.commanded_position.get_output_port().Eval(loop.commanded_position.GetMyContextFromRoot(context))
-        rate = loop.ik.joint_velocity_command_output.Eval(loop.ik.GetMyContextFromRoot(context))
+        x = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context), model)
+        q_d = commanded.get_output_port().Eval(commanded.GetMyContextFromRoot(context))
+        rate = ik.joint_velocity_command_output.Eval(ik.GetMyContextFromRoot(context))
         return np.concatenate([x, q_d, rate])
 
     def frame(z):
@@ -144,7 +141,7 @@ def one_frame_map(scenario: Scenario, step: float = 1e-5) -> ArmLinearization:
         dz = np.zeros(4 * n)
         dz[j] = step
         M[:, j] = (frame(z0 + dz) - frame(z0 - dz)) / (2 * step)
-    eig = _sorted(np.linalg.eigvals(M))
+    eig = sorted_eigenvalues(np.linalg.eigvals(M))
     slowest = complex(eig[np.argmax(np.abs(eig))])
     radius = abs(slowest)
     return ArmLinearization(

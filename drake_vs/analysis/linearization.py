@@ -24,26 +24,20 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import Linearize
 
-from drake_vs.analysis.local import _sorted, goal_interaction_matrices
-from drake_vs.builder import KinematicLoop, build_kinematic_loop
+from drake_vs.analysis.local import goal_interaction_matrices, sorted_eigenvalues
+from drake_vs.loops import Loop, build_free_camera_loop
 from drake_vs.scenario import Scenario, ibvs_parameters, scenario_with
 from drake_vs.se3 import (
     compose_pose_with_increment,
     pose_vector_from_rigid_transform,
     quaternion_conjugate,
-    quaternion_multiply,
+    quaternion_left_matrix,
     relative_pose_vectors,
     rotation_matrix_from_quaternion,
     se3_exp_pose_increment,
     theta_u_from_quaternion,
 )
 from drake_vs.systems.free_camera import QUATERNION_NORM_GAIN
-
-
-def _left_multiplication_matrix(q) -> np.ndarray:
-    """4x4 matrix Q with ``q ⊗ p = Q @ p``."""
-    w, x, y, z = q
-    return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
 
 
 def tangent_maps(pose_WC) -> tuple[np.ndarray, np.ndarray]:
@@ -53,11 +47,11 @@ def tangent_maps(pose_WC) -> tuple[np.ndarray, np.ndarray]:
     q = np.asarray(pose_WC[:4], dtype=float)
     R = rotation_matrix_from_quaternion(q)
     E = np.zeros((7, 6))
-    E[:4, 3:] = 0.5 * _left_multiplication_matrix(q)[:, 1:]
+    E[:4, 3:] = 0.5 * quaternion_left_matrix(q)[:, 1:]
     E[4:, :3] = R
     P = np.zeros((6, 7))
     P[:3, 4:] = R.T
-    P[3:, :4] = 2.0 * _left_multiplication_matrix(quaternion_conjugate(q))[1:, :]
+    P[3:, :4] = 2.0 * quaternion_left_matrix(quaternion_conjugate(q))[1:, :]
     return E, P
 
 
@@ -115,10 +109,10 @@ def finite_difference_state_matrix(diagram, context, step: float = 1e-6) -> np.n
     return A
 
 
-def _equilibrium_context(loop: KinematicLoop):
+def _equilibrium_context(loop: Loop):
     context = loop.diagram.CreateDefaultContext()
-    camera_context = loop.free_camera.GetMyMutableContextFromRoot(context)
-    loop.free_camera.set_pose(camera_context, pose_vector_from_rigid_transform(loop.geometry.X_WC_desired))
+    camera = loop.free_camera.camera
+    camera.set_pose(camera.GetMyMutableContextFromRoot(context), pose_vector_from_rigid_transform(loop.geometry.X_WC_desired))
     return context
 
 
@@ -126,7 +120,7 @@ def linearize_continuous_loop(scenario: Scenario, step: float = 1e-6) -> Continu
     """Linearize the continuous-law loop of ``scenario`` (a sampled scenario is analysed in
     its continuous limit, T -> 0) at the desired pose."""
     continuous = scenario_with(scenario, **{"controller.period": 0.0})
-    loop = build_kinematic_loop(continuous)
+    loop = build_free_camera_loop(continuous)
     context = _equilibrium_context(loop)
     A_drake = Linearize(loop.diagram, context, equilibrium_check_tolerance=1e-9).A()
 
@@ -140,11 +134,11 @@ def linearize_continuous_loop(scenario: Scenario, step: float = 1e-6) -> Continu
     L_star, L_hat = goal_interaction_matrices(loop.desired_features, loop.desired_depths, params.depth_mode,
                                               params.constant_depth)
     A_closed = -params.gain * np.linalg.pinv(L_hat) @ L_star
-    eig = _sorted(np.linalg.eigvals(A_tan))
+    eig = sorted_eigenvalues(np.linalg.eigvals(A_tan))
     stable = bool(np.all(eig.real < 0))
     return ContinuousLinearization(
         A_drake=A_drake, A_finite_difference=A_fd, A_tangent_drake=A_tan, A_tangent_finite_difference=A_tan_fd,
-        A_closed_form=A_closed, eigenvalues=eig, eigenvalues_full=_sorted(np.linalg.eigvals(A_drake)),
+        A_closed_form=A_closed, eigenvalues=eig, eigenvalues_full=sorted_eigenvalues(np.linalg.eigvals(A_drake)),
         quaternion_norm_eigenvalue=-2.0 * QUATERNION_NORM_GAIN,
         slowest_time_constant=float(1.0 / -eig.real.max()) if stable else float("inf"),
         stable=stable,
@@ -191,7 +185,8 @@ def _body_perturbation(pose_star, pose) -> np.ndarray:
 def one_period_map(scenario: Scenario, step: float = 1e-6) -> np.ndarray:
     """6 x 6 Jacobian of the sampled Diagram's map ``xi_k -> xi_{k+1}`` at the goal, by
     simulating one period from ``X* exp(+-step e_j^)``."""
-    loop = build_kinematic_loop(scenario)
+    loop = build_free_camera_loop(scenario)
+    camera = loop.free_camera.camera
     T = scenario.controller.period
     pose_star = pose_vector_from_rigid_transform(loop.geometry.X_WC_desired)
     J = np.zeros((6, 6))
@@ -204,10 +199,10 @@ def one_period_map(scenario: Scenario, step: float = 1e-6) -> np.ndarray:
             start = compose_pose_with_increment(pose_star, q, p)
             simulator = Simulator(loop.diagram)
             context = simulator.get_mutable_context()
-            loop.free_camera.set_pose(loop.free_camera.GetMyMutableContextFromRoot(context), start)
+            camera.set_pose(camera.GetMyMutableContextFromRoot(context), start)
             simulator.Initialize()
             simulator.AdvanceTo(T)
-            end = loop.free_camera.camera_pose_output.Eval(loop.free_camera.GetMyContextFromRoot(context))
+            end = camera.camera_pose_output.Eval(camera.GetMyContextFromRoot(context))
             ends.append(_body_perturbation(pose_star, np.asarray(end)))
         J[:, j] = (ends[0] - ends[1]) / (2 * step)
     return J
@@ -226,13 +221,13 @@ def linearize_sampled_loop(scenario: Scenario) -> SampledLinearization:
     if not scenario.controller.period > 0:
         raise ValueError(f"{scenario.source}: controller.period: the sampled analysis needs a period > 0")
     params = ibvs_parameters(scenario)
-    loop = build_kinematic_loop(scenario)
+    loop = build_free_camera_loop(scenario)
     L_star, L_hat = goal_interaction_matrices(loop.desired_features, loop.desired_depths, params.depth_mode,
                                               params.constant_depth)
     T = params.period
     sigma = np.linalg.eigvals(np.linalg.pinv(L_hat) @ L_star)
     M = np.eye(6) - params.gain * T * np.linalg.pinv(L_hat) @ L_star
-    mu = _sorted(np.linalg.eigvals(M))
+    mu = sorted_eigenvalues(np.linalg.eigvals(M))
     radius = float(np.abs(mu).max())
     return SampledLinearization(
         period=T, gain=params.gain, map_simulated=one_period_map(scenario), map_closed_form=M,

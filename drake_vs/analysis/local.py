@@ -81,8 +81,8 @@ def local_conditions(s_star, Z_star, gain: float, depth_mode: DepthMode | str,
     true = analyze_interaction_matrix(L_star)
     est = analyze_interaction_matrix(L_hat)
     L_hat_pinv = np.linalg.pinv(L_hat)
-    eig_pose = _sorted(np.linalg.eigvals(L_hat_pinv @ L_star))
-    eig_features = _sorted(np.linalg.eigvals(L_star @ L_hat_pinv))
+    eig_pose = sorted_eigenvalues(np.linalg.eigvals(L_hat_pinv @ L_star))
+    eig_features = sorted_eigenvalues(np.linalg.eigvals(L_star @ L_hat_pinv))
     return LocalConditions(
         depth_mode=DepthMode(depth_mode).value,
         rank=true.rank,
@@ -94,11 +94,11 @@ def local_conditions(s_star, Z_star, gain: float, depth_mode: DepthMode | str,
         eig_L_Lhat_pinv=eig_features,
         locally_stable=bool(true.rank == 6 and np.all(eig_pose.real > 0)),
         null_space_dimension=int(L_hat.shape[0] - est.rank),
-        pose_rates=_sorted(-gain * eig_pose),
+        pose_rates=sorted_eigenvalues(-gain * eig_pose),
     )
 
 
-def _sorted(values: np.ndarray) -> np.ndarray:
+def sorted_eigenvalues(values: np.ndarray) -> np.ndarray:
     """Eigenvalues sorted by real part, then imaginary part (for stable comparisons)."""
     values = np.asarray(values, dtype=complex)
     return values[np.lexsort((values.imag, values.real))]

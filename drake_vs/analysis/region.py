@@ -26,13 +26,15 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
+from drake_vs.loops import build_free_camera_loop
 from drake_vs.scenario import Scenario, derive_geometry, scenario_from_yaml, scenario_to_yaml, scenario_with
 from drake_vs.se3 import pose_vector_from_rigid_transform
+from drake_vs.simulation import simulate
 from drake_vs.verdicts import Verdict
 
 CLASSES = ("converged", "camera_retreat", "diverged", "local_minimum", "singular", "features_lost",
@@ -164,9 +166,6 @@ def _worker_init(scenario_yaml: str, source: str) -> None:
 
 
 def _run_tasks(tasks: list[tuple[int, str, Perturbation, bool]]) -> list[RunRecord]:
-    from drake_vs.builder import build_kinematic_loop
-    from drake_vs.simulation import simulate
-
     records = []
     for index, depth_mode, perturbation, grid in tasks:
         loops = _WORKER["loops"]
@@ -174,7 +173,7 @@ def _run_tasks(tasks: list[tuple[int, str, Perturbation, bool]]) -> list[RunReco
             s = _WORKER["scenario"]
             if s.controller.depth != depth_mode:
                 s = scenario_with(s, **{"controller.depth": depth_mode})
-            loops[depth_mode] = (s, build_kinematic_loop(s))
+            loops[depth_mode] = (s, build_free_camera_loop(s))
         scenario, loop = loops[depth_mode]
         X_CO0 = perturbed_X_CO(loop.geometry.X_CO_desired, perturbation)
         X_WC0 = loop.geometry.X_WO @ X_CO0.inverse()

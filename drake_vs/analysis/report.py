@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from drake_vs.analysis.arm import linearize_arm_loop
 from drake_vs.analysis.linearization import (
     ContinuousLinearization,
     SampledLinearization,
@@ -17,9 +17,10 @@ from drake_vs.analysis.linearization import (
 from drake_vs.analysis.local import LocalConditions, local_conditions
 from drake_vs.analysis.lyapunov import LyapunovCheck, lyapunov_along_run
 from drake_vs.analysis.region import SweepResult, SweepSpec, plot_region, run_sweep
-from drake_vs.builder import build_kinematic_loop
+from drake_vs.loops import build_loop
 from drake_vs.scenario import Scenario, ibvs_parameters
 from drake_vs.simulation import SimulationResult, simulate
+from drake_vs.strict_json import write_json
 
 
 @dataclass
@@ -37,154 +38,197 @@ class StabilityReport:
     arm: object | None = None
 
     def to_json_dict(self) -> dict:
-        lc, c, r = self.local, self.continuous, self.run.summary
         out: dict = {
             "scenario": self.scenario.name,
-            "depth_mode": lc.depth_mode,
+            "depth_mode": self.local.depth_mode,
             "gain": self.scenario.controller.gain,
             "period": self.scenario.controller.period,
-            "local": {
-                "verdict": lc.verdict,
-                "locally_stable": lc.locally_stable,
-                "rank": lc.rank,
-                "singular_values": lc.singular_values,
-                "condition_number": lc.condition_number,
-                "estimated_condition_number": lc.estimated_condition_number,
-                "eig_Lhat_pinv_L": _complex(lc.eig_Lhat_pinv_L),
-                "eig_L_Lhat_pinv": _complex(lc.eig_L_Lhat_pinv),
-                "null_space_dimension": lc.null_space_dimension,
-            },
-            "lyapunov": {
-                "kind": self.lyapunov.kind,
-                "decreasing_everywhere": self.lyapunov.decreasing_everywhere,
-                "increasing_intervals_s": self.lyapunov.intervals,
-                "max_relative_increase": self.lyapunov.max_relative_increase,
-                "run_verdict": r.verdict,
-                "run_reason": r.reason,
-            },
+            "local": _local_json(self.local),
+            "lyapunov": _lyapunov_json(self.lyapunov, self.run.summary),
         }
-        if c is not None:
-            out["continuous_linearization"] = {
-                "stable": c.stable,
-                "eigenvalues": _complex(c.eigenvalues),
-                "eigenvalues_with_quaternion_norm_mode": _complex(c.eigenvalues_full),
-                "quaternion_norm_eigenvalue": c.quaternion_norm_eigenvalue,
-                "slowest_time_constant_s": c.slowest_time_constant,
-                "max_abs_drake_minus_finite_difference": c.drake_vs_finite_difference,
-                "max_abs_drake_minus_closed_form": c.drake_vs_closed_form,
-                "closed_form": "-lambda L_hat^+ L* in camera body coordinates [dp_C; dtheta_C]",
-            }
+        if self.continuous is not None:
+            out["continuous_linearization"] = _continuous_json(self.continuous)
         if self.arm is not None:
-            a = self.arm
-            out["arm_linearization"] = {
-                "kind": a.kind,
-                "stable": a.stable,
-                "equilibrium_q_deg": np.degrees(a.q_star),
-                "eigenvalues": _complex(a.eigenvalues),
-                "closed_form": None if a.closed_form is None else _complex(a.closed_form),
-                "max_abs_drake_minus_finite_difference": a.max_abs_drake_minus_finite_difference,
-                "slowest": [a.slowest.real, a.slowest.imag],
-                "slowest_time_constant_s": a.time_constant,
-                "states": a.state_names,
-                "note": a.note,
-            }
+            out["arm_linearization"] = _arm_json(self.arm)
         if self.sampled is not None:
-            s = self.sampled
-            out["sampled_linearization"] = {
-                "stable": s.stable,
-                "eigenvalues": _complex(s.eigenvalues),
-                "spectral_radius": s.spectral_radius,
-                "gain_bound": s.gain_bound,
-                "textbook_gain_bound": s.textbook_gain_bound,
-                "gain_margin": s.gain_bound / s.gain,
-                "contraction_time_constant_s": s.contraction_time_constant,
-                "max_abs_simulated_minus_closed_form": s.simulated_vs_closed_form,
-                "closed_form": "I - lambda T L_hat^+ L*",
-            }
+            out["sampled_linearization"] = _sampled_json(self.sampled)
         if self.region is not None:
             out["region_of_attraction"] = self.region.to_json_dict()
         return out
 
     def markdown(self) -> str:
-        lc, c = self.local, self.continuous
         lines = [
             f"# Stability of `{self.scenario.name}`",
             "",
-            f"IBVS, depth mode `{lc.depth_mode}`, gain lambda = {self.scenario.controller.gain:g} 1/s, "
+            f"IBVS, depth mode `{self.local.depth_mode}`, gain lambda = {self.scenario.controller.gain:g} 1/s, "
             f"period T = {self.scenario.controller.period:g} s.",
             "",
-            "## Local conditions at the goal",
-            "",
-            f"- {lc.verdict}.",
-            f"- L* rank {lc.rank}, condition number {lc.condition_number:.3g}, singular values "
-            f"{_fmt(lc.singular_values)}.",
-            f"- eig(L_hat^+ L*) = {_fmt(lc.eig_Lhat_pinv_L)}",
-            f"- eig(L* L_hat^+) = {_fmt(lc.eig_L_Lhat_pinv)} ({lc.null_space_dimension} zero: the dimensions of "
-            "feature error the law cannot act on — room for local minima).",
-            "",
         ]
-        if c is not None:
-            lines += [
-                "",
-                "## Continuous closed loop linearized at the goal",
-                "",
-                f"- Eigenvalues (1/s): {_fmt(c.eigenvalues)}; {'stable' if c.stable else 'NOT stable'}; slowest time "
-                f"constant {c.slowest_time_constant:.3g} s.",
-                f"- Drake `Linearize` (AutoDiff) vs finite differences: max |difference| {c.drake_vs_finite_difference:.2e}; "
-                f"vs the closed form -lambda L_hat^+ L*: {c.drake_vs_closed_form:.2e}.",
-                f"- The 7-state Diagram also has the quaternion-norm mode at {c.quaternion_norm_eigenvalue:g} 1/s "
-                "(the FreeCamera's renormalization, not a property of the loop).",
-            ]
+        lines += _local_markdown(self.local)
+        if self.continuous is not None:
+            lines += _continuous_markdown(self.continuous)
         if self.arm is not None:
-            a = self.arm
-            what = ("Drake `Linearize` of plant + camera + visual computed torque (continuous)"
-                    if a.kind == "continuous" else
-                    "one-frame map of plant + camera + IBVS + differential IK + computed torque (central differences)")
-            lines += [
-                "",
-                "## Arm-level linearization at the goal",
-                "",
-                f"- {what}, at q* = {_fmt(np.degrees(a.q_star))} deg.",
-                f"- Eigenvalues: {_fmt(a.eigenvalues)}; {'stable' if a.stable else 'NOT stable'}; slowest "
-                f"{a.slowest:.5g}, time constant {a.time_constant:.3g} s.",
-            ]
-            if a.note:
-                lines.append(f"- Note: {a.note}.")
-            if a.closed_form is not None:
-                lines.append(f"- Closed form (roots of s^2 + kd s + kp, six times): {_fmt(a.closed_form)}; Drake vs finite "
-                             f"differences: max |difference| {a.max_abs_drake_minus_finite_difference:.2e}.")
+            lines += _arm_markdown(self.arm)
         if self.sampled is not None:
-            s = self.sampled
-            lines += [
-                "",
-                f"## Sampled loop (T = {s.period:g} s, zero-order hold)",
-                "",
-                f"- One-period map eigenvalues: {_fmt(s.eigenvalues)}; spectral radius {s.spectral_radius:.6f} "
-                f"({'stable' if s.stable else 'NOT stable'}); contraction time constant {s.contraction_time_constant:.3g} s.",
-                f"- Largest stable gain {s.gain_bound:.4g} 1/s (margin x{s.gain_bound / s.gain:.3g}); textbook "
-                f"bound lambda T < 2 gives {s.textbook_gain_bound:.4g} 1/s.",
-                f"- Simulated one-period map vs closed form I - lambda T L_hat^+ L*: max |difference| "
-                f"{s.simulated_vs_closed_form:.2e}.",
-            ]
-        ly = self.lyapunov
-        lines += [
-            "",
-            "## Lyapunov function V = ||e||^2 / 2 along the scenario's run",
-            "",
-            f"- Run: {self.run.summary.verdict} ({self.run.summary.reason}).",
-            f"- {ly.kind}: " + ("V decreases at every row." if ly.decreasing_everywhere else
-                                f"V grows during {_intervals(ly.intervals)} (largest relative increase "
-                                f"{ly.max_relative_increase:.3g})."),
-        ]
+            lines += _sampled_markdown(self.sampled)
+        lines += _lyapunov_markdown(self.lyapunov, self.run.summary)
         if self.region is not None:
-            rg = self.region
-            lines += ["", "## Region of attraction", "",
-                      f"{len(rg.records)} runs on {rg.processes} processes in {rg.wall_time:.1f} s "
-                      f"(seed {rg.spec.seed}).", "", "| depth mode | converged | classes |", "|---|---|---|"]
-            for mode in rg.spec.depth_modes:
-                counts = ", ".join(f"{k} {v}" for k, v in rg.counts(mode).items())
-                lines.append(f"| {mode} | {100 * rg.fraction_converged(mode):.1f}% | {counts} |")
+            lines += _region_markdown(self.region)
         return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------------ report sections
+
+
+def _local_json(lc: LocalConditions) -> dict:
+    return {
+        "verdict": lc.verdict,
+        "locally_stable": lc.locally_stable,
+        "rank": lc.rank,
+        "singular_values": lc.singular_values,
+        "condition_number": lc.condition_number,
+        "estimated_condition_number": lc.estimated_condition_number,
+        "eig_Lhat_pinv_L": _complex(lc.eig_Lhat_pinv_L),
+        "eig_L_Lhat_pinv": _complex(lc.eig_L_Lhat_pinv),
+        "null_space_dimension": lc.null_space_dimension,
+    }
+
+
+def _local_markdown(lc: LocalConditions) -> list[str]:
+    return [
+        "## Local conditions at the goal",
+        "",
+        f"- {lc.verdict}.",
+        f"- L* rank {lc.rank}, condition number {lc.condition_number:.3g}, singular values "
+        f"{_fmt(lc.singular_values)}.",
+        f"- eig(L_hat^+ L*) = {_fmt(lc.eig_Lhat_pinv_L)}",
+        f"- eig(L* L_hat^+) = {_fmt(lc.eig_L_Lhat_pinv)} ({lc.null_space_dimension} zero: the dimensions of "
+        "feature error the law cannot act on — room for local minima).",
+        "",
+    ]
+
+
+def _lyapunov_json(ly: LyapunovCheck, run) -> dict:
+    return {
+        "kind": ly.kind,
+        "decreasing_everywhere": ly.decreasing_everywhere,
+        "increasing_intervals_s": ly.intervals,
+        "max_relative_increase": ly.max_relative_increase,
+        "run_verdict": run.verdict,
+        "run_reason": run.reason,
+    }
+
+
+def _lyapunov_markdown(ly: LyapunovCheck, run) -> list[str]:
+    return [
+        "",
+        "## Lyapunov function V = ||e||^2 / 2 along the scenario's run",
+        "",
+        f"- Run: {run.verdict} ({run.reason}).",
+        f"- {ly.kind}: " + ("V decreases at every row." if ly.decreasing_everywhere else
+                            f"V grows during {_intervals(ly.intervals)} (largest relative increase "
+                            f"{ly.max_relative_increase:.3g})."),
+    ]
+
+
+def _continuous_json(c: ContinuousLinearization) -> dict:
+    return {
+        "stable": c.stable,
+        "eigenvalues": _complex(c.eigenvalues),
+        "eigenvalues_with_quaternion_norm_mode": _complex(c.eigenvalues_full),
+        "quaternion_norm_eigenvalue": c.quaternion_norm_eigenvalue,
+        "slowest_time_constant_s": c.slowest_time_constant,
+        "max_abs_drake_minus_finite_difference": c.drake_vs_finite_difference,
+        "max_abs_drake_minus_closed_form": c.drake_vs_closed_form,
+        "closed_form": "-lambda L_hat^+ L* in camera body coordinates [dp_C; dtheta_C]",
+    }
+
+
+def _continuous_markdown(c: ContinuousLinearization) -> list[str]:
+    return [
+        "",
+        "## Continuous closed loop linearized at the goal",
+        "",
+        f"- Eigenvalues (1/s): {_fmt(c.eigenvalues)}; {'stable' if c.stable else 'NOT stable'}; slowest time "
+        f"constant {c.slowest_time_constant:.3g} s.",
+        f"- Drake `Linearize` (AutoDiff) vs finite differences: max |difference| {c.drake_vs_finite_difference:.2e}; "
+        f"vs the closed form -lambda L_hat^+ L*: {c.drake_vs_closed_form:.2e}.",
+        f"- The 7-state Diagram also has the quaternion-norm mode at {c.quaternion_norm_eigenvalue:g} 1/s "
+        "(the FreeCamera's renormalization, not a property of the loop).",
+    ]
+
+
+def _arm_json(a) -> dict:
+    return {
+        "kind": a.kind,
+        "stable": a.stable,
+        "equilibrium_q_deg": np.degrees(a.q_star),
+        "eigenvalues": _complex(a.eigenvalues),
+        "closed_form": None if a.closed_form is None else _complex(a.closed_form),
+        "max_abs_drake_minus_finite_difference": a.max_abs_drake_minus_finite_difference,
+        "slowest": [a.slowest.real, a.slowest.imag],
+        "slowest_time_constant_s": a.time_constant,
+        "states": a.state_names,
+        "note": a.note,
+    }
+
+
+def _arm_markdown(a) -> list[str]:
+    what = ("Drake `Linearize` of plant + camera + visual computed torque (continuous)"
+            if a.kind == "continuous" else
+            "one-frame map of plant + camera + IBVS + differential IK + computed torque (central differences)")
+    lines = [
+        "",
+        "## Arm-level linearization at the goal",
+        "",
+        f"- {what}, at q* = {_fmt(np.degrees(a.q_star))} deg.",
+        f"- Eigenvalues: {_fmt(a.eigenvalues)}; {'stable' if a.stable else 'NOT stable'}; slowest "
+        f"{a.slowest:.5g}, time constant {a.time_constant:.3g} s.",
+    ]
+    if a.note:
+        lines.append(f"- Note: {a.note}.")
+    if a.closed_form is not None:
+        lines.append(f"- Closed form (roots of s^2 + kd s + kp, six times): {_fmt(a.closed_form)}; Drake vs finite "
+                     f"differences: max |difference| {a.max_abs_drake_minus_finite_difference:.2e}.")
+    return lines
+
+
+def _sampled_json(s: SampledLinearization) -> dict:
+    return {
+        "stable": s.stable,
+        "eigenvalues": _complex(s.eigenvalues),
+        "spectral_radius": s.spectral_radius,
+        "gain_bound": s.gain_bound,
+        "textbook_gain_bound": s.textbook_gain_bound,
+        "gain_margin": s.gain_bound / s.gain,
+        "contraction_time_constant_s": s.contraction_time_constant,
+        "max_abs_simulated_minus_closed_form": s.simulated_vs_closed_form,
+        "closed_form": "I - lambda T L_hat^+ L*",
+    }
+
+
+def _sampled_markdown(s: SampledLinearization) -> list[str]:
+    return [
+        "",
+        f"## Sampled loop (T = {s.period:g} s, zero-order hold)",
+        "",
+        f"- One-period map eigenvalues: {_fmt(s.eigenvalues)}; spectral radius {s.spectral_radius:.6f} "
+        f"({'stable' if s.stable else 'NOT stable'}); contraction time constant {s.contraction_time_constant:.3g} s.",
+        f"- Largest stable gain {s.gain_bound:.4g} 1/s (margin x{s.gain_bound / s.gain:.3g}); textbook "
+        f"bound lambda T < 2 gives {s.textbook_gain_bound:.4g} 1/s.",
+        f"- Simulated one-period map vs closed form I - lambda T L_hat^+ L*: max |difference| "
+        f"{s.simulated_vs_closed_form:.2e}.",
+    ]
+
+
+def _region_markdown(rg: SweepResult) -> list[str]:
+    lines = ["", "## Region of attraction", "",
+             f"{len(rg.records)} runs on {rg.processes} processes in {rg.wall_time:.1f} s "
+             f"(seed {rg.spec.seed}).", "", "| depth mode | converged | classes |", "|---|---|---|"]
+    for mode in rg.spec.depth_modes:
+        counts = ", ".join(f"{k} {v}" for k, v in rg.counts(mode).items())
+        lines.append(f"| {mode} | {100 * rg.fraction_converged(mode):.1f}% | {counts} |")
+    return lines
 
 
 def analyze(scenario: Scenario, sweep: SweepSpec | None = SweepSpec(), processes: int | None = None,
@@ -192,16 +236,13 @@ def analyze(scenario: Scenario, sweep: SweepSpec | None = SweepSpec(), processes
     """The stability report of a scenario (a sweep only for kinematic scenarios)."""
     params = ibvs_parameters(scenario)
     if scenario.robot is not None:
-        from drake_vs.analysis.arm import linearize_arm_loop
-        from drake_vs.simulation import build_loop
-
         loop = build_loop(scenario)
         local = local_conditions(loop.desired_features, loop.desired_depths, params.gain, params.depth_mode,
                                  params.constant_depth)
         run = simulate(scenario, loop=loop)
         return StabilityReport(scenario, local, None, None, run, lyapunov_along_run(run.log, True), None,
                                arm=linearize_arm_loop(scenario))
-    loop = build_kinematic_loop(scenario)
+    loop = build_loop(scenario)
     local = local_conditions(loop.desired_features, loop.desired_depths, params.gain, params.depth_mode,
                              params.constant_depth)
     continuous = linearize_continuous_loop(scenario)
@@ -215,7 +256,7 @@ def analyze(scenario: Scenario, sweep: SweepSpec | None = SweepSpec(), processes
 def write_report(report: StabilityReport, out: Path) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "stability.json").write_text(json.dumps(report.to_json_dict(), indent=2, default=_json) + "\n")
+    write_json(out / "stability.json", report.to_json_dict())
     (out / "stability.md").write_text(report.markdown())
     written = [out / "stability.json", out / "stability.md"]
     _plot_eigenvalues(report, out / "eigenvalues.png")
@@ -302,10 +343,3 @@ def _intervals(intervals) -> str:
     shown = ", ".join(f"[{a:.2f}, {b:.2f}] s" for a, b in intervals[:5])
     return shown + (f" and {len(intervals) - 5} more intervals" if len(intervals) > 5 else "")
 
-
-def _json(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"not JSON serializable: {value!r}")

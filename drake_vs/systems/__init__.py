@@ -7,5 +7,7 @@ attributes (``system.camera_twist_input`` ...); callers and tests use ports by n
 from drake_vs.systems.free_camera import FreeCamera, FreeCamera_
 from drake_vs.systems.ibvs_controller import IbvsController, IbvsController_
 from drake_vs.systems.point_camera import PointCamera, PointCamera_
+from drake_vs.systems.run_judge import RunJudge, RunJudge_
 
-__all__ = ["FreeCamera", "FreeCamera_", "IbvsController", "IbvsController_", "PointCamera", "PointCamera_"]
+__all__ = ["FreeCamera", "FreeCamera_", "IbvsController", "IbvsController_", "PointCamera", "PointCamera_",
+           "RunJudge", "RunJudge_"]

@@ -1,5 +1,20 @@
 """FeatureExtractor: image features (dot centroids) from a rendered colour image, sampled.
 
+.. pydrake_system::
+
+    name: FeatureExtractor
+    input_ports:
+    - color_image
+    - depth_image (optional)
+    - model_depths (optional)
+    output_ports:
+    - pixels
+    - features
+    - valid
+    - depths
+    - detections
+    - sample_time
+
 The target carries N circular dots of distinct colours (see :mod:`drake_vs.dots`: a dot's
 identity is its colour).  At each sample the extractor reads ``color_image``, detects / tracks
 the dots and holds the result until the next sample, like a camera at 1/period frames per
@@ -44,12 +59,6 @@ are meaningful from t = 0.  An image that cannot come from a working camera (all
 :class:`drake_vs.dots.DotImageError` naming the sample time; a uniform image that is not
 black (the camera sees only background) makes every dot invalid with the reason "nothing in
 view".
-
-Drake's VTK renderer and CameraInfo: images rendered by ``RenderEngineVtk`` (pydrake 1.58) place
-a point that ``CameraInfo``'s K projects to ``(u, v)`` on pixel ``(u - 0.5, v - 0.5)``, half a
-pixel up-left of CameraInfo's documented convention (pixel centres at integer coordinates).
-:func:`render_camera_info` builds the CameraInfo that compensates for it, so that rendered
-images follow a :class:`~drake_vs.intrinsics.CameraIntrinsics` exactly.
 """
 
 from __future__ import annotations
@@ -59,32 +68,10 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem
-from pydrake.systems.sensors import CameraInfo, ImageDepth32F, ImageRgba8U
+from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from drake_vs.dots import DotDetections, DotDetector, DotDetectorParams, DotImageError, UniformImageError, sample_depths
 from drake_vs.intrinsics import CameraIntrinsics
-
-#: Offset (px, both axes) between Drake's CameraInfo pinhole model and where RenderEngineVtk
-#: draws (pydrake 1.58, measured): rendered pixel index = K projection - VTK_PIXEL_OFFSET.
-VTK_PIXEL_OFFSET = 0.5
-
-
-def render_camera_info(intrinsics: CameraIntrinsics, pixel_offset: float = VTK_PIXEL_OFFSET) -> CameraInfo:
-    """Drake ``CameraInfo`` for a render camera whose images follow ``intrinsics``.
-
-    The principal point is shifted by ``pixel_offset`` (default: the measured RenderEngineVtk
-    half-pixel offset) so that a point that ``intrinsics`` projects to ``(u, v)`` is rendered
-    centred on column ``u``, row ``v``.  Pass ``pixel_offset=0`` for the CameraInfo with the same
-    numbers as ``intrinsics``.
-
-    Raises:
-        ValueError: ``intrinsics`` has a skew (CameraInfo has none).
-    """
-    if intrinsics.skew != 0.0:
-        raise ValueError(f"Drake's CameraInfo has no skew; the intrinsics have skew = {intrinsics.skew}")
-    return CameraInfo(width=int(intrinsics.width), height=int(intrinsics.height),
-                      focal_x=float(intrinsics.fx), focal_y=float(intrinsics.fy),
-                      center_x=float(intrinsics.cx) + pixel_offset, center_y=float(intrinsics.cy) + pixel_offset)
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,6 +159,8 @@ class FeatureExtractor(LeafSystem):
         self.detections_output = self.DeclareAbstractOutputPort(
             "detections", lambda: Value[object](self.initial_sample().detections),
             lambda c, out: out.set_value(self.held(c).detections), prerequisites_of_calc=deps)
+        self.sample_time_output = self.DeclareVectorOutputPort(
+            "sample_time", 1, lambda c, out: out.SetAtIndex(0, self.held(c).time), prerequisites_of_calc=deps)
 
     def initial_sample(self) -> ExtractorSample:
         """The state before any sample: nothing valid, pixels at the principal point."""
@@ -195,10 +184,7 @@ class FeatureExtractor(LeafSystem):
         state.get_mutable_abstract_state(self._state_index).set_value(self.measure(context))
 
     def measure(self, context) -> ExtractorSample:
-        """The sample this system would take now (reads the image; does not change the state).
-
-        A logger publishing at a sample time sees the value held from the previous sample (the
-        update runs after it); this gives the one of the current image."""
+        """The sample this system would take now (reads the image; does not change the state)."""
         t = context.get_time()
         image = self.color_image_input.Eval(context)
         data = image.data

@@ -1,5 +1,13 @@
 """FreeCamera: a camera whose velocity is the input (the textbook kinematic model).
 
+.. pydrake_system::
+
+    name: FreeCamera
+    input_ports:
+    - camera_twist
+    output_ports:
+    - camera_pose
+
 State: the pose of the camera frame C in the world W.  Input: the commanded camera twist
 ``[v; w]`` (m/s, rad/s) of C expressed in C.  Output: the pose vector of C in W,
 ``[qw, qx, qy, qz, px, py, pz]``.
@@ -22,6 +30,8 @@ Two propagation methods:
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, LeafSystem_
@@ -31,7 +41,9 @@ from drake_vs.se3 import (
     POSE_VECTOR_SIZE,
     TWIST_SIZE,
     compose_pose_with_increment,
+    hamilton_product,
     rotation_matrix_from_quaternion,
+    scalar_math,
     scalar_value,
     se3_exp_pose_increment,
 )
@@ -40,7 +52,7 @@ from drake_vs.se3 import (
 QUATERNION_NORM_GAIN = 1.0
 
 
-@TemplateSystem.define("FreeCamera_", T_list=[float, AutoDiffXd])
+@TemplateSystem.define("FreeCamera_", T_list=[float, AutoDiffXd], scope=sys.modules[__name__])
 def FreeCamera_(T):
     class Impl(LeafSystem_[T]):
         """See the module docstring.  Ports: input ``camera_twist`` (6), output
@@ -81,23 +93,15 @@ def FreeCamera_(T):
             q = x[:4]
             v = twist[:3]
             w = twist[3:]
-            qw, qx, qy, qz = q
-            n2 = qw * qw + qx * qx + qy * qy + qz * qz
-            correction = QUATERNION_NORM_GAIN * (1.0 - n2)
-            wx, wy, wz = w
-            qdot = np.array([
-                0.5 * (-qx * wx - qy * wy - qz * wz) + correction * qw,
-                0.5 * (qw * wx + qy * wz - qz * wy) + correction * qx,
-                0.5 * (qw * wy + qz * wx - qx * wz) + correction * qy,
-                0.5 * (qw * wz + qx * wy - qy * wx) + correction * qz,
-            ])
+            correction = QUATERNION_NORM_GAIN * (1.0 - q @ q)
+            qdot = 0.5 * np.array(hamilton_product(*q, 0.0, *w)) + correction * q
             pdot = rotation_matrix_from_quaternion(q) @ v
             derivatives.get_mutable_vector().SetFromVector(np.concatenate([qdot, pdot]))
 
         def _calc_pose_continuous(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()
             q = x[:4]
-            n = np.sqrt(q @ q) if x.dtype != object else _ad_norm(q)
+            n = scalar_math(q[0]).sqrt(q @ q)
             output.SetFromVector(np.concatenate([q / n, x[4:]]))
 
         # -- exact zero-order hold
@@ -127,12 +131,6 @@ def FreeCamera_(T):
                 context.SetDiscreteState(self._state_index, np.concatenate([pose_WC, [context.get_time()]]))
 
     return Impl
-
-
-def _ad_norm(q):
-    from pydrake.math import sqrt
-
-    return sqrt(q @ q)
 
 
 #: The double-precision FreeCamera.

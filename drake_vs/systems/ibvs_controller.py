@@ -1,5 +1,20 @@
 """IbvsController: image-based visual servoing, ``v = -lambda L_hat^+ (s - s*)``.
 
+.. pydrake_system::
+
+    name: IbvsController
+    input_ports:
+    - features
+    - depths
+    - desired_features
+    - desired_depths
+    - feature_valid (optional)
+    output_ports:
+    - camera_twist
+    - feature_error
+    - interaction_condition
+    - sample_time
+
 Inputs (normalized image coordinates interleaved ``x0, y0, x1, y1, ...``; depths in metres):
 
 * ``features`` s (2N), ``depths`` Z (N): the current measurement;
@@ -8,23 +23,25 @@ Inputs (normalized image coordinates interleaved ``x0, y0, x1, y1, ...``; depths
 * ``feature_valid`` (N, optional): 1.0 for a usable feature, 0.0 for a lost one.  When
   connected, only valid features enter the law (at least 3 are needed).
 
-Outputs: ``camera_twist`` ``[v; w]`` (6: m/s and rad/s of the camera frame C, expressed in C),
-``feature_error`` ``s - s*`` (2N, lost features report 0) and ``interaction_condition``
-(1: the condition number of the inverted matrix L_hat, inf when it lost rank; for a sampled
-law, that of the last sample).
+Outputs: ``camera_twist`` ``V_C = [v; w]`` (6: m/s and rad/s of the camera frame C relative
+to the target, expressed in C), ``feature_error`` ``s - s*`` (2N, lost features report 0),
+``interaction_condition`` (1: the condition number of the inverted matrix L_hat, inf when it
+lost rank; for a sampled law, that of the held sample) and ``sample_time`` (1: the time of the
+held sample, NaN before the first; a continuous law reports the current time).
 
 Timing:
 
 * ``period = 0``: continuous-time law, direct feedthrough from the features (the textbook ODE);
 * ``period = T > 0``: sampled law.  A periodic discrete update at ``k T`` computes the twist
-  from the features measured at ``k T`` and holds it until the next sample (zero-order hold,
-  like a camera at 1/T frames per second).  The twist output is the held state, so it does
-  not depend on the inputs directly and closes loops without algebraic loops.
+  from the features measured at ``k T`` and holds it, with its sample time, until the next
+  sample (zero-order hold, like a camera at 1/T frames per second).  The twist output is the
+  held state, so it does not depend on the inputs directly and closes loops without algebraic
+  loops; a log of (sample_time, camera_twist) is the record of what each sample commanded.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import sys
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
@@ -32,59 +49,11 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from drake_vs.control_law import DepthMode, PseudoInverse, ibvs_twist
+from drake_vs.control_law import MIN_FEATURES, IbvsParameters, ibvs_twist
 from drake_vs.se3 import TWIST_SIZE, scalar_value
 
-#: Fewest features for which a 6-DOF point-based law is defined.
-MIN_FEATURES = 3
 
-
-@dataclass(frozen=True)
-class IbvsParameters:
-    """Parameters of the IBVS law.
-
-    Attributes:
-        gain: lambda (1/s), > 0.
-        depth_mode: which interaction matrix to invert (current / desired / mean / constant).
-        constant_depth: the assumed depth (m) of the ``constant`` mode.
-        pseudo_inverse: ``plain`` (Moore-Penrose) or ``damped``.
-        damping: mu of the damped pseudo-inverse (dimensionless, >= 0).
-        max_linear_speed: bound on |v| (m/s) or None.
-        max_angular_speed: bound on |w| (rad/s) or None.
-        period: 0 for the continuous law, else the sample period T (s).
-    """
-
-    gain: float
-    depth_mode: DepthMode = DepthMode.CURRENT
-    pseudo_inverse: PseudoInverse = PseudoInverse.PLAIN
-    damping: float = 0.0
-    max_linear_speed: float | None = None
-    max_angular_speed: float | None = None
-    period: float = 0.0
-    constant_depth: float | None = None
-
-    def __post_init__(self):
-        object.__setattr__(self, "depth_mode", DepthMode(self.depth_mode))
-        object.__setattr__(self, "pseudo_inverse", PseudoInverse(self.pseudo_inverse))
-        if not self.gain > 0:
-            raise ValueError(f"IBVS gain must be positive, got {self.gain}")
-        if self.depth_mode is DepthMode.CONSTANT and not (self.constant_depth is not None and self.constant_depth > 0):
-            raise ValueError(f"IBVS depth mode 'constant' needs a positive constant_depth, got {self.constant_depth}")
-        if not self.damping >= 0:
-            raise ValueError(f"IBVS damping must be non-negative, got {self.damping}")
-        if not self.period >= 0:
-            raise ValueError(f"IBVS period must be 0 (continuous) or positive, got {self.period}")
-        for name in ("max_linear_speed", "max_angular_speed"):
-            value = getattr(self, name)
-            if value is not None and not value > 0:
-                raise ValueError(f"IBVS {name} must be positive or None, got {value}")
-
-    @property
-    def sampled(self) -> bool:
-        return self.period > 0
-
-
-@TemplateSystem.define("IbvsController_", T_list=[float, AutoDiffXd])
+@TemplateSystem.define("IbvsController_", T_list=[float, AutoDiffXd], scope=sys.modules[__name__])
 def IbvsController_(T):
     class Impl(LeafSystem_[T]):
         """See the module docstring."""
@@ -103,11 +72,13 @@ def IbvsController_(T):
             if parameters.sampled:
                 self._twist_state = self.DeclareDiscreteState(TWIST_SIZE)
                 self._condition_state = self.DeclareDiscreteState(1)
+                self._sample_time_state = self.DeclareDiscreteState(np.full(1, np.nan))
                 self.DeclarePeriodicDiscreteUpdateEvent(parameters.period, 0.0, self._update_twist)
                 self.DeclareInitializationDiscreteUpdateEvent(self._update_twist)
                 self.camera_twist_output = self.DeclareStateOutputPort("camera_twist", self._twist_state)
                 self.interaction_condition_output = self.DeclareStateOutputPort(
                     "interaction_condition", self._condition_state)
+                self.sample_time_output = self.DeclareStateOutputPort("sample_time", self._sample_time_state)
             else:
                 inputs = {self.input_port_ticket(port.get_index()) for port in (
                     self.features_input, self.depths_input, self.desired_features_input,
@@ -122,6 +93,9 @@ def IbvsController_(T):
                     "interaction_condition", 1,
                     lambda context, out: out.SetAtIndex(0, self._law_cache.Eval(context)[1]),
                     {self._law_cache.ticket()})
+                self.sample_time_output = self.DeclareVectorOutputPort(
+                    "sample_time", 1, lambda context, out: out.SetAtIndex(0, context.get_time()),
+                    {self.time_ticket()})
             self.feature_error_output = self.DeclareVectorOutputPort(
                 "feature_error", 2 * n, self._calc_error)
 
@@ -135,11 +109,6 @@ def IbvsController_(T):
             valid = np.asarray([scalar_value(v) for v in self.feature_valid_input.Eval(context)]) > 0.5
             valid &= np.isfinite(np.asarray([scalar_value(z) for z in self.depths_input.Eval(context)]))
             return None if valid.all() else valid
-
-        def compute_twist(self, context):
-            """The twist of the law evaluated on the inputs in ``context`` (what a sample
-            taken at this time holds)."""
-            return self.compute_law(context)[0]
 
         def compute_law(self, context):
             """``(twist, condition_number)`` of the law on the inputs in ``context``.
@@ -171,6 +140,7 @@ def IbvsController_(T):
             twist, condition = self.compute_law(context)
             discrete_state.get_mutable_vector(self._twist_state).SetFromVector(twist)
             discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
+            discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
 
         def _calc_error(self, context, output):
             e = self.features_input.Eval(context) - self.desired_features_input.Eval(context)

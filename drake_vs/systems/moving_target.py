@@ -1,5 +1,11 @@
 """MovingTarget: the pose of a target frame O moving with a constant body twist.
 
+.. pydrake_system::
+
+    name: MovingTarget
+    output_ports:
+    - target_pose
+
 Output ``target_pose``: the pose vector ``[q; p]`` of O in the world at time t,
 ``X_WO(t) = X_WO(0) exp(t twist^)`` with ``twist = [v; w]`` the body twist of O (m/s, rad/s,
 expressed in O).  A function of time only (no state): a conveyor-belt or rotating-table target
@@ -9,6 +15,8 @@ steady error ``e = ds/dt / lambda`` (Chaumette & Hutchinson 2007, section 4).
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
@@ -17,7 +25,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from drake_vs.se3 import POSE_VECTOR_SIZE, TWIST_SIZE, compose_pose_with_increment, se3_exp_pose_increment
 
 
-@TemplateSystem.define("MovingTarget_", T_list=[float, AutoDiffXd])
+@TemplateSystem.define("MovingTarget_", T_list=[float, AutoDiffXd], scope=sys.modules[__name__])
 def MovingTarget_(T):
     class Impl(LeafSystem_[T]):
         """See the module docstring."""

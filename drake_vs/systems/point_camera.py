@@ -1,5 +1,17 @@
 """PointCamera: ideal pinhole measurement of N target points.
 
+.. pydrake_system::
+
+    name: PointCamera
+    input_ports:
+    - camera_pose
+    - target_pose
+    output_ports:
+    - features
+    - pixels
+    - depths
+    - visible
+
 Inputs: ``camera_pose`` (pose vector of the camera frame C in the world W) and
 ``target_pose`` (pose vector of the target frame O in W); pose vectors are
 ``[qw, qx, qy, qz, px, py, pz]``.  The target points ``p_OP`` (N x 3, metres, in O) and the
@@ -24,6 +36,8 @@ The projection is computed once per context change, in a cache entry shared by t
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import Value
@@ -35,7 +49,7 @@ from drake_vs.projection import DEFAULT_MIN_DEPTH, project_points_unchecked
 from drake_vs.se3 import POSE_VECTOR_SIZE, relative_rotation_and_position
 
 
-@TemplateSystem.define("PointCamera_", T_list=[float, AutoDiffXd])
+@TemplateSystem.define("PointCamera_", T_list=[float, AutoDiffXd], scope=sys.modules[__name__])
 def PointCamera_(T):
     class Impl(LeafSystem_[T]):
         """See the module docstring."""

@@ -1,0 +1,203 @@
+"""The arm loops: camera, law, joint-level control and a MultibodyPlant Puma 560.
+
+Resolved-rate control (``robot.control: resolved_rate``)::
+
+    plant ─state─► arm_frame_poses ─camera_pose, target_pose─► point_camera ─features, depths─►
+    ibvs_controller ─camera_twist─► resolved_rate_ik ─joint_velocity_command─► commanded_position
+    (q0 + DiscreteTimeIntegrator) ─► desired_state [q_d; qdot_d] ─► pd_acceleration ─► inverse_dynamics
+    ─generalized_force─► [torque_hold] ─► torque_saturation ─actuation─► plant
+
+The IBVS law is evaluated (continuous, no state) when the differential IK samples it, every
+frame period T: the twist of frame k is computed from frame k and applied from t_k, without
+delay.  With a rendered camera, ``rgbd_sensor ─► feature_extractor`` replaces the ideal
+measurement (the point camera stays, for the record) and the IK samples ``latency`` after each
+frame.  The joint-space computed torque runs in the torque loop: a discrete plant samples it
+every ``plant_time_step``; a continuous plant gets it through a zero-order hold at
+``torque_period``.
+
+Visual computed torque (``robot.control: visual_computed_torque``)::
+
+    ... point_camera ─features, depths─► visual_computed_torque ─actuation─► torque_saturation ─► plant
+
+Rows are logged once per frame period (features, camera and target poses, plant state,
+applied torque, camera Jacobian condition); the IK's and the extractor's records hold what
+each frame decided; two more loggers record the plant state and the torque command at the
+torque-loop rate, to find every joint or torque limit touched.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder, OutputPort
+
+from drake_vs.arm_model import ArmModel
+from drake_vs.loops.arm_parts import (
+    ResolvedRatePorts,
+    add_arm_plant,
+    add_joint_computed_torque,
+    add_rendered_camera,
+    add_resolved_rate,
+    add_torque_saturation,
+    add_visual_computed_torque,
+)
+from drake_vs.loops.parts import (
+    add_goal,
+    add_ibvs_controller,
+    add_judge,
+    add_loggers,
+    add_point_camera,
+    desired_measurement,
+    ideal_measurement,
+)
+from drake_vs.loops.protocol import ControllerPorts, Goal, LogPlan, Loop, Measurement, RobotParts, SampleRecord
+from drake_vs.scenario import (
+    Geometry,
+    Scenario,
+    ScenarioError,
+    believed_intrinsics,
+    checked_transform,
+    ibvs_parameters,
+    make_intrinsics,
+    target_points,
+)
+from drake_vs.scenario.poses import check_points_in_front
+from drake_vs.systems.run_judge import ArmRules, JudgeTiming
+from drake_vs.target_model import model_path, read_target_model
+
+
+def arm_geometry(scenario: Scenario, arm: ArmModel, q0) -> Geometry:
+    """The initial poses from the joint angles and the desired camera pose from ``X_CO_desired``
+    (the target where it is at the start; an object in the gripper moves with it)."""
+    where = scenario.where("robot.q_initial_deg")
+    outside = [j for j in range(arm.num_joints)
+               if not arm.joint_limits[j, 0] <= q0[j] <= arm.joint_limits[j, 1]]
+    if outside:
+        j = outside[0]
+        lo, hi = np.degrees(arm.joint_limits[j])
+        where.fail(f"joint {j + 1} at {np.degrees(q0[j]):.4g} deg is outside its limits [{lo:.4g}, {hi:.4g}] deg")
+    context = arm.context_at(q0)
+    check_points_in_front(where, arm.X_CO(context), target_points(scenario), "target point (initial configuration)")
+    X_CO_desired = checked_transform(scenario.where("poses.X_CO_desired"), scenario.poses.X_CO_desired)
+    X_WO = arm.X_WO(context)
+    return Geometry(X_WO=X_WO, X_WC_initial=arm.X_WC(context), X_WC_desired=X_WO @ X_CO_desired.inverse())
+
+
+@dataclass(frozen=True)
+class ArmControl:
+    """The law and the joint-level control of an arm loop: the law's ports, the torque command
+    (and whether it is already held at the torque period), the resolved-rate parts (None for
+    visual computed torque), and what it adds to the log."""
+
+    controller: ControllerPorts
+    torque_command: OutputPort
+    torque_is_held: bool
+    resolved_rate: ResolvedRatePorts | None
+    records: list
+    rows: dict
+
+
+def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, q0: np.ndarray, arm_plant,
+                    measurement: Measurement, goal: Goal, delay: float, continuous_torque_law: bool) -> ArmControl:
+    """Resolved rate (the law's twist through differential IK and joint computed torque) or
+    visual computed torque, per ``robot.control``."""
+    robot, T = scenario.robot, scenario.controller.period
+    if not robot.resolved_rate:
+        law = add_visual_computed_torque(builder, arm, robot, measurement, goal, arm_plant.state,
+                                         continuous_torque_law)
+        controller = ControllerPorts(law, law.camera_twist_output, law.interaction_condition_output)
+        return ArmControl(controller, law.actuation_output, not continuous_torque_law, None, [],
+                          {"twist": controller.camera_twist})
+    use_validity = scenario.sensor.rendered or scenario.simulation.on_feature_loss == "continue"
+    controller = add_ibvs_controller(builder, ibvs_parameters(scenario, period=0.0), measurement, goal, use_validity)
+    resolved_rate = add_resolved_rate(builder, arm, robot, q0, controller.camera_twist, T, delay)
+    torque_command = add_joint_computed_torque(builder, arm, robot.kp, robot.kd, robot.ki, arm_plant.state,
+                                               resolved_rate.desired_state)
+    ik = resolved_rate.ik
+    ik_record = add_loggers(builder, {"sample_time": ik.sample_time_output, "twist": ik.commanded_twist_output,
+                                      "joint_velocity_command": ik.joint_velocity_command_output},
+                            T, suffix="_ik_record")
+    return ArmControl(controller, torque_command, False, resolved_rate,
+                      [SampleRecord(ik_record.pop("sample_time"), ik_record, offset=delay)], {})
+
+
+def add_arm_judge(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, arm_plant, measurement: Measurement,
+                  goal: Goal, control: ArmControl, delay: float, min_depth: float):
+    """The RunJudge of an arm loop, at each frame (``delay`` after it, when the IK acts)."""
+    judge = add_judge(builder, scenario, measurement, goal, control.controller,
+                      JudgeTiming(scenario.controller.period, delay), min_depth,
+                      arm=ArmRules(scenario.robot.stuck_time, arm.joint_limits, arm), num_joints=arm.num_joints)
+    builder.Connect(arm_plant.state, judge.robot_state_input)
+    if control.resolved_rate is not None:
+        ik = control.resolved_rate.ik
+        builder.Connect(ik.stuck_since_output, judge.ik_stuck_since_input)
+        builder.Connect(ik.ik_scaling_output, judge.ik_scaling_input)
+        builder.Connect(control.resolved_rate.commanded_position.get_output_port(), judge.commanded_position_input)
+    return judge
+
+
+def add_frame_record(builder: DiagramBuilder, extractor, period: float) -> SampleRecord:
+    """The extractor's record of each frame: what it measured."""
+    logs = add_loggers(builder, {"sample_time": extractor.sample_time_output, "features": extractor.features_output,
+                                 "valid": extractor.valid_output, "measured_depths": extractor.depths_output},
+                       period, suffix="_frame_record")
+    return SampleRecord(logs.pop("sample_time"), logs)
+
+
+def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False) -> Loop:
+    """Build the arm diagram of a scenario with a ``robot`` section (see the module docstring).
+
+    ``continuous_torque_law`` makes the visual computed-torque law continuous (direct
+    feedthrough instead of a held torque), for linearizing a continuous-plant loop."""
+    robot = scenario.robot
+    if robot is None:
+        raise ScenarioError(f"{scenario.source}: robot: this scenario has no robot section")
+    intrinsics, believed = make_intrinsics(scenario), believed_intrinsics(scenario)
+    p_OP = target_points(scenario)
+    arm = ArmModel(robot.camera_mount(scenario.where("robot")), robot.joint_limits())
+    q0 = robot.q_initial()
+    geometry = arm_geometry(scenario, arm, q0)
+    T, sensor = scenario.controller.period, scenario.sensor
+    target = read_target_model(model_path(sensor.target_model)) if sensor.rendered else None
+    delay = sensor.latency if sensor.rendered else 0.0
+    builder = DiagramBuilder()
+
+    arm_plant = add_arm_plant(builder, robot, arm, q0, target)
+    point_camera = add_point_camera(builder, scenario, p_OP, intrinsics, believed, arm_plant.camera_pose,
+                                    arm_plant.target_pose)
+    measurement, rendered = ideal_measurement(point_camera), None
+    if sensor.rendered:
+        rendered, measurement = add_rendered_camera(builder, arm_plant, arm.mount, sensor, target, intrinsics,
+                                                    believed, T, point_camera.depths_output)
+    goal = add_goal(builder, *desired_measurement(geometry, p_OP, intrinsics, believed))
+    control = add_arm_control(builder, scenario, arm, q0, arm_plant, measurement, goal, delay, continuous_torque_law)
+    torque_limits = robot.torque_limit_scale * arm.torque_limits
+    plant_holds_torque = robot.discrete_plant and abs(robot.plant_time_step - robot.torque_period) < 1e-12
+    applied, saturated = add_torque_saturation(
+        builder, robot, arm_plant, control.torque_command, torque_limits,
+        needs_hold=not control.torque_is_held and not continuous_torque_law and not plant_holds_torque)
+    judge = add_arm_judge(builder, scenario, arm, arm_plant, measurement, goal, control, delay, point_camera.min_depth)
+
+    rows = {"features": measurement.features, "camera_pose": arm_plant.camera_pose,
+            "target_pose": arm_plant.target_pose, "state": arm_plant.state,
+            "camera_jacobian_condition": arm_plant.frame_poses.camera_jacobian_condition_output,
+            **control.rows, "torque": saturated}
+    records = list(control.records)
+    if rendered is not None:  # the features are the extractor's record; the true ones are rows
+        del rows["features"]
+        rows["true_features"] = point_camera.features_output
+        records.append(add_frame_record(builder, rendered.extractor, T))
+    fast = add_loggers(builder, {"state": arm_plant.state, "torque_command": applied}, robot.torque_period,
+                       suffix="_fast_log")
+    plan = LogPlan(T, add_loggers(builder, rows, T), records, fast)
+
+    diagram = builder.Build()
+    diagram.set_name(scenario.name)
+    resolved_rate = control.resolved_rate
+    parts = RobotParts(arm=arm, plant=arm_plant.plant, model_instance=arm_plant.model_instance, q_initial=q0,
+                       torque_limits=torque_limits, ik=resolved_rate.ik if resolved_rate else None,
+                       commanded_position=resolved_rate.commanded_position if resolved_rate else None)
+    return Loop(scenario=scenario, diagram=diagram, geometry=geometry, intrinsics=intrinsics,
+                believed_intrinsics=believed, goal=goal, point_camera=point_camera, controller=control.controller,
+                judge=judge, logs=plan, robot=parts, rendered=rendered)

@@ -1,0 +1,242 @@
+"""Reading scenarios: YAML text to a validated :class:`Scenario`, with errors that name the
+file, the dotted field and the value; shipped scenarios by name; copies with changed fields.
+
+``yaml_load_typed`` does the conversion.  Before it, the raw YAML is walked against the
+schema (our dataclasses and Drake's own config structs, such as ``SimulatorConfig``) so that an
+unknown key or a wrong type is reported under its dotted field (Drake's messages name neither).
+After it, every number is checked finite and each section validates its values.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import difflib
+import typing
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.schema import Transform
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
+
+from drake_vs.scenario.errors import ScenarioError
+from drake_vs.scenario.schema import Scenario
+
+# --------------------------------------------------------------------------- shipped files
+
+
+def shipped_scenario_names() -> list[str]:
+    """Names of the scenarios shipped in ``drake_vs/scenarios``."""
+    folder = resources.files("drake_vs") / "scenarios"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def shipped_scenario_path(name: str) -> Path:
+    return Path(str(resources.files("drake_vs") / "scenarios" / f"{name}.yaml"))
+
+
+def resolve_scenario_path(name_or_path: str | Path) -> Path:
+    """A file path, or the path of a shipped scenario given by name."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    if path.suffix == "" and shipped_scenario_path(str(name_or_path)).is_file():
+        return shipped_scenario_path(str(name_or_path))
+    raise ScenarioError(
+        f"no scenario file or shipped scenario named '{name_or_path}'; shipped: {', '.join(shipped_scenario_names())}"
+    )
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load and validate a scenario file (or a shipped scenario by name)."""
+    path = resolve_scenario_path(name_or_path)
+    return scenario_from_yaml(path.read_text(), source=str(path))
+
+
+def scenario_from_yaml(text: str, source: str = "<string>") -> Scenario:
+    """Parse and validate scenario YAML text; ``source`` names it in error messages."""
+    try:
+        raw = yaml_load_data(text) or {}
+    except Exception as exc:  # malformed YAML
+        raise ScenarioError(f"{source}: not valid YAML: {exc}") from exc
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{source}: a scenario is a mapping of sections, got {type(raw).__name__}")
+    check_keys(raw, Scenario, source, "")
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text)
+    except (RuntimeError, ValueError, TypeError) as exc:
+        raise ScenarioError(f"{source}: {exc}") from exc
+    scenario.source = source
+    check_finite(scenario, source)
+    scenario.validate()
+    return scenario
+
+
+def scenario_to_yaml(scenario: Scenario) -> str:
+    """YAML text of a scenario that :func:`scenario_from_yaml` loads back (e.g. to hand a
+    scenario to another process: the pydrake schema types do not pickle)."""
+    text = yaml_dump_typed(scenario)
+    return "\n".join(line for line in text.splitlines() if not line.startswith("source:")) + "\n"
+
+
+def scenario_with(scenario: Scenario, **changes) -> Scenario:
+    """A copy with dotted-path fields replaced, e.g.
+    ``scenario_with(s, **{"controller.depth": "mean", "controller.period": 0.0})``.
+    The copy is validated."""
+    new = copy.deepcopy(scenario)
+    for dotted, value in changes.items():
+        obj = new
+        *parents, last = dotted.split(".")
+        for name in parents:
+            obj = getattr(obj, name)
+        if not hasattr(obj, last):
+            raise ScenarioError(f"{scenario.source}: unknown field '{dotted}'")
+        setattr(obj, last, value)
+    new.validate()
+    return new
+
+
+# --------------------------------------------------------------------------- schema walk
+
+
+def schema_fields(schema) -> dict[str, object]:
+    """``{field name: type}`` of a dataclass (its YAML fields) or of a Drake config struct
+    (its ``__fields__``)."""
+    if dataclasses.is_dataclass(schema):
+        hints = typing.get_type_hints(schema)
+        return {f.name: hints[f.name] for f in dataclasses.fields(schema) if f.metadata.get("yaml", True)}
+    return {f.name: f.type for f in schema.__fields__}
+
+
+def _schema_of(hint):
+    """The dataclass or Drake struct a field holds (``X | None`` included), or None.  A pose
+    (``Transform``) is a leaf: it has its own checks."""
+    for candidate in (hint, *typing.get_args(hint)):
+        if candidate is Transform:
+            return None
+        if isinstance(candidate, type) and (dataclasses.is_dataclass(candidate) or hasattr(candidate, "__fields__")):
+            return candidate
+    return None
+
+
+def check_keys(raw: dict, schema, source: str, path: str) -> None:
+    """Reject unknown keys anywhere in the schema, naming the dotted path; check each leaf's type."""
+    fields = schema_fields(schema)
+    for key, value in raw.items():
+        if key == "_tag":
+            continue
+        where = f"{path}{key}"
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), list(fields), n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            raise ScenarioError(
+                f"{source}: unknown key '{where}'{hint} (known keys{' of ' + path[:-1] if path else ''}: "
+                f"{', '.join(fields)})"
+            )
+        sub = _schema_of(fields[key])
+        if sub is not None and isinstance(value, dict):
+            check_keys(value, sub, source, where + ".")
+        elif sub is not None and value is not None and not isinstance(value, dict):
+            raise ScenarioError(f"{source}: '{where}' must be a mapping of fields, got {value!r}")
+        else:
+            check_value_type(value, fields[key], source, where)
+
+
+def _is_number(value) -> bool:
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, (int, float)):
+        return True
+    if isinstance(value, str):  # YAML 1.1 reads 1e-6 (no dot) as a string; Drake converts it
+        try:
+            float(value)
+            return True
+        except ValueError:
+            return False
+    return False
+
+
+def check_value_type(value, hint, source: str, where: str) -> None:
+    """Type errors that name the dotted field (yaml_load_typed's messages do not)."""
+    args = typing.get_args(hint)
+    if value is None:
+        if type(None) in args or hint is type(None):
+            return
+        raise ScenarioError(f"{source}: {where}: a value is required, got nothing")
+    base = next((a for a in args if a is not type(None)), hint) if args and typing.get_origin(hint) is not list else hint
+    if base is Transform:
+        _check_transform(value, source, where)
+    elif base is float:
+        if not _is_number(value):
+            raise ScenarioError(f"{source}: {where}: expected a number, got {value!r}")
+    elif base is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"{source}: {where}: expected a whole number, got {value!r}")
+    elif base is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{source}: {where}: expected true or false, got {value!r}")
+    elif base is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{source}: {where}: expected text, got {value!r}")
+    elif typing.get_origin(base) is list:
+        if not isinstance(value, list):
+            raise ScenarioError(f"{source}: {where}: expected a list, got {value!r}")
+        (item,) = typing.get_args(base)
+        for i, element in enumerate(value):
+            check_value_type(element, item, source, f"{where}[{i}]")
+
+
+def _finite_numbers(values) -> bool:
+    return all(_is_number(x) and np.isfinite(float(x)) for x in values)
+
+
+def _check_transform(value, source: str, where: str) -> None:
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{source}: {where}: a pose is a mapping with translation and rotation, got {value!r}")
+    unknown = set(value) - {"translation", "rotation", "base_frame", "_tag"}
+    if unknown:
+        raise ScenarioError(f"{source}: {where}: unknown key(s) {sorted(unknown)} (a pose has translation, rotation)")
+    translation = value.get("translation", [0, 0, 0])
+    if not (isinstance(translation, list) and len(translation) == 3 and _finite_numbers(translation)):
+        raise ScenarioError(f"{source}: {where}.translation: expected 3 finite numbers (m), got {translation!r}")
+    rotation = value.get("rotation", {})
+    if not isinstance(rotation, dict):
+        raise ScenarioError(f"{source}: {where}.rotation: expected !Rpy {{deg: [r, p, y]}} or "
+                            f"!AngleAxis {{angle_deg: a, axis: [x, y, z]}}, got {rotation!r}")
+    tag = rotation.get("_tag")
+    if tag == "!Rpy":
+        deg = rotation.get("deg")
+        if not (isinstance(deg, list) and len(deg) == 3 and _finite_numbers(deg)):
+            raise ScenarioError(f"{source}: {where}.rotation: !Rpy needs deg: [roll, pitch, yaw] (3 finite numbers), "
+                                f"got {deg!r}")
+    elif tag == "!AngleAxis":
+        angle, axis = rotation.get("angle_deg"), rotation.get("axis")
+        if not _finite_numbers([angle]):
+            raise ScenarioError(f"{source}: {where}.rotation.angle_deg: expected a finite number, got {angle!r}")
+        if not (isinstance(axis, list) and len(axis) == 3 and _finite_numbers(axis)):
+            raise ScenarioError(f"{source}: {where}.rotation.axis: expected 3 finite numbers, got {axis!r}")
+        if np.linalg.norm([float(x) for x in axis]) < 1e-12:
+            raise ScenarioError(f"{source}: {where}.rotation.axis: has zero length, so it names no rotation axis")
+    elif tag not in (None, "!Identity") or (tag is None and set(rotation) - {"_tag"}):
+        raise ScenarioError(f"{source}: {where}.rotation: expected !Rpy {{deg: [...]}} or !AngleAxis {{...}}, got "
+                            f"{rotation!r}")
+
+
+def check_finite(obj, source: str, path: str = "") -> None:
+    """Every number in the loaded scenario is finite (NaN and inf are errors naming the field)."""
+    for name in schema_fields(type(obj)):
+        value = getattr(obj, name)
+        where = f"{path}{name}"
+        if _schema_of(type(value)) is not None:
+            check_finite(value, source, where + ".")
+        elif isinstance(value, float) and not np.isfinite(value):
+            raise ScenarioError(f"{source}: {where}: must be a finite number, got {value}")
+        elif isinstance(value, list):
+            flat = np.asarray([x for row in value for x in (row if isinstance(row, list) else [row])
+                               if isinstance(x, (int, float))], dtype=float)
+            if flat.size and not np.all(np.isfinite(flat)):
+                raise ScenarioError(f"{source}: {where}: every entry must be finite, got {value}")

@@ -1,0 +1,89 @@
+"""The scenario: one dataclass per section (each in its own module), and the checks that
+involve more than one section."""
+
+# No "from __future__ import annotations": yaml_load_typed reads the field types at run time.
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drake_vs.intrinsics import CameraIntrinsics
+from drake_vs.scenario.camera import CameraConfig
+from drake_vs.scenario.controller import ControllerConfig
+from drake_vs.scenario.errors import Where
+from drake_vs.scenario.poses import Geometry, PosesConfig, check_points_in_front, checked_transform
+from drake_vs.scenario.robot import RobotConfig
+from drake_vs.scenario.sensor import SensorConfig
+from drake_vs.scenario.simulation import SimulationConfig
+from drake_vs.scenario.target import TargetConfig
+
+
+@dataclass
+class Scenario:
+    """A visual-servoing scenario (see docs/scenarios.md)."""
+
+    name: str = "unnamed"
+    description: str = ""
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    target: TargetConfig = field(default_factory=TargetConfig)
+    poses: PosesConfig = field(default_factory=PosesConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    robot: RobotConfig | None = None
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    #: Where the scenario was loaded from (not a YAML field).
+    source: str = field(default="<python>", metadata={"yaml": False})
+
+    def where(self, path: str = "") -> Where:
+        return Where(self.source, path)
+
+    def validate(self) -> None:
+        """Check values (not just types); raises ScenarioError naming the field."""
+        self.camera.validate(self.where("camera"))
+        self.target.validate(self.where("target"), has_robot=self.robot is not None)
+        self.controller.validate(self.where("controller"))
+        self.simulation.validate(self.where("simulation"), (self.camera.width, self.camera.height))
+        p_OP = self.target.p_OP()
+        self.sensor.validate(self.where("sensor"), p_OP, self.controller.period,
+                             resolved_rate_arm=self.robot is not None and self.robot.resolved_rate)
+        if self.robot is None:
+            self.poses.validate(self.where("poses"), p_OP)
+            return
+        self.robot.validate(self.where("robot"))
+        if not self.controller.period > 0:
+            self.where("controller.period").fail(
+                "an arm scenario needs the camera's frame period (> 0): the IK, the log and the monitor run at it")
+        p = self.poses
+        if p.given() != ["X_CO_desired"]:
+            self.where("poses").fail("an arm scenario gives only X_CO_desired (the start follows from "
+                                     "robot.q_initial_deg)")
+        X_CO = checked_transform(self.where("poses.X_CO_desired"), p.X_CO_desired)
+        check_points_in_front(self.where("poses.X_CO_desired"), X_CO, p_OP)
+
+
+# ----------------------------------------------------------------- derived quantities
+
+
+def make_intrinsics(scenario: Scenario) -> CameraIntrinsics:
+    """The true camera's intrinsics (errors name the ``camera.*`` field)."""
+    return scenario.camera.intrinsics(scenario.where("camera"))
+
+
+def believed_intrinsics(scenario: Scenario) -> CameraIntrinsics:
+    """The intrinsics the controller believes (the true ones with the calibration error)."""
+    return scenario.sensor.calibration_error.believed(make_intrinsics(scenario))
+
+
+def target_points(scenario: Scenario) -> np.ndarray:
+    """Target points p_OP (N x 3, metres)."""
+    return scenario.target.p_OP()
+
+
+def derive_geometry(scenario: Scenario) -> Geometry:
+    """World-frame poses from either form of the ``poses`` section (free-camera scenarios)."""
+    return scenario.poses.geometry(scenario.where("poses"))
+
+
+def ibvs_parameters(scenario: Scenario, period: float | None = None):
+    """The IBVS law's parameters of a scenario (``period`` overrides the controller's)."""
+    return scenario.controller.ibvs_parameters(scenario.where("controller"), period)
