@@ -233,9 +233,10 @@ def _split_demonstrations(table, line_numbers, columns: _Columns, file) -> list[
     for index, rows in groups:
         label = f"{file}" if index is None else f"{file} demo {index}"
         if len(rows) < MIN_ROWS:
+            which = "the demonstration" if index is None else f"demonstration {index}"
             raise DemonstrationFileError(
-                f"{label} (rows {lines[rows[0]]}-{lines[rows[-1]]}): {len(rows)} row(s); a demonstration "
-                f"needs at least {MIN_ROWS}", file, int(lines[rows[-1]]))
+                f"{file}: row {lines[rows[-1]]}: {which} has {len(rows)} row(s) (rows {lines[rows[0]]}-"
+                f"{lines[rows[-1]]}); a demonstration needs at least {MIN_ROWS}", file, int(lines[rows[-1]]))
         t = table[rows, columns.time]
         bad = np.flatnonzero(np.diff(t) <= 0)
         if bad.size:

@@ -29,6 +29,7 @@ from drake_vs.planning.checks import active_groups, step_violations
 from drake_vs.planning.config import PlanningConfig, validate_config
 from drake_vs.planning.demonstrations import Demonstration
 from drake_vs.planning.kinematics import ObjectKinematics, ObjectState, solve_object_configuration
+from drake_vs.planning.pose_estimation import with_estimated_poses
 from drake_vs.planning.preprocess import align_demonstrations
 from drake_vs.planning.reference import Reference, make_reference
 from drake_vs.planning.socp import GROUP_NAMES, HARD_GROUPS, Bounds, StepData, StepProgram, Weights
@@ -147,8 +148,9 @@ def planning_weights(config: PlanningConfig, num_points: int) -> Weights:
 
 def make_plan(demonstrations: list[Demonstration], config: PlanningConfig | None = None, *,
               workcell: Workcell | None = None) -> Plan:
-    """Plan from demonstrations (with poses) in ``workcell`` (default: the shipped eye-to-hand
-    cell; its object points must be the demonstrations' features, in order)."""
+    """Plan from demonstrations in ``workcell`` (default: the shipped eye-to-hand cell; its
+    object points must be the demonstrations' features, in order).  Demonstrations without the
+    object's pose get it estimated from their features (:mod:`~drake_vs.planning.pose_estimation`)."""
     config = config or PlanningConfig()
     workcell = workcell or eye_to_hand_workcell()
     n = workcell.num_points
@@ -158,6 +160,8 @@ def make_plan(demonstrations: list[Demonstration], config: PlanningConfig | None
                             f"cell's object has {n} points")
     if n < 3:
         raise PlanningError(f"planning needs at least 3 features (the object twist has 6 components), got {n}")
+    if not all(d.has_pose for d in demonstrations):
+        demonstrations = with_estimated_poses(demonstrations, workcell.points_O, workcell.intrinsics)
     reference = make_reference(align_demonstrations(demonstrations, config.moving_average), config)
     arm = workcell.arm()
     kinematics = ObjectKinematics(arm, workcell.intrinsics, workcell.points_O)

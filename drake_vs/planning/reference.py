@@ -96,7 +96,7 @@ def make_reference(aligned: AlignedDemonstrations, config: PlanningConfig) -> Re
     """Smooth the aligned demonstrations and build the envelopes."""
     if not aligned.has_pose:
         raise ValueError("planning needs the object's pose in every demonstration (p_CO and theta_u_CO "
-                         "columns); estimate it from the features first (drake_vs.planning.pose_estimation)")
+                         "columns), or estimated from the features (drake_vs.planning.pose_estimation.with_estimated_poses)")
     dt = aligned.period
     features = rts_smooth(aligned.features, config.feature_smoother.model(), dt).mean
     p_CO = rts_smooth(aligned.p_CO, config.position_smoother.model(), dt).mean

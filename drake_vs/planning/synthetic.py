@@ -21,7 +21,8 @@ is made for this arm, so its demonstrations must be ones it could have done.
 
 Simulation 1 (:func:`simulation_1`): M = 3, constant velocity, 60 deg about y, 6 coplanar
 points; the demonstrations end near the top of the image: one of them leaves it (v < 0), their
-mean ends inside the 10-px margin, the deliberate field-of-view violation of the seed.
+mean ends inside the 10-px margin (above v = 9.5 px), the deliberate field-of-view violation
+of the seed.
 Simulation 2 (:func:`simulation_2`): M = 5, minimum-jerk ("human") timing with random
 mid-course deviations, start/end offsets and durations, pixel and pose noise, the same 60 deg.
 """
@@ -74,7 +75,8 @@ class SyntheticDemonstrationsConfig:
         position_noise: std of the noise on the recorded p_CO (m).
         rotation_noise_deg: std of the noise on each theta-u component of the recorded R_CO (deg).
         seed: random seed (offsets, durations, deviations, noise).
-        check_reachability: ``all`` frames, only the ``ends``, or ``none``.
+        check_reachability: ``all`` frames (by continuation from the cell's q_guess, so a frame
+            is reached on the same arm branch as the one before it) or ``none``.
     """
 
     num_demonstrations: int = 3
@@ -149,7 +151,7 @@ class SyntheticDemonstrations:
         demonstrations: what a recorder would give (noisy if noise was asked for).
         truth: the same demonstrations without noise.
         joint_paths: per demonstration, (K, 6) joint angles (rad) holding the object on its path
-            (only the checked frames: all, the two ends, or none).
+            (empty if the reachability check was off).
         workcell: the cell they were generated in (with the configuration's points).
     """
 
@@ -205,8 +207,8 @@ def _validate(config: SyntheticDemonstrationsConfig) -> None:
                           f"(spread {config.duration_spread})")
     if config.profile not in PROFILES:
         fail("profile", f"'{config.profile}' is not one of {', '.join(PROFILES)}")
-    if config.check_reachability not in ("all", "ends", "none"):
-        fail("check_reachability", f"'{config.check_reachability}' is not all, ends or none")
+    if config.check_reachability not in ("all", "none"):
+        fail("check_reachability", f"'{config.check_reachability}' is not all or none")
     if np.linalg.norm(config.rotation_axis_C) == 0:
         fail("rotation_axis_C", "must be a non-zero vector")
     for name in ("pixel_noise", "position_noise", "rotation_noise_deg", "offset_spread", "via_spread"):
@@ -247,7 +249,7 @@ def _demonstration(cell: Workcell, t, p, R, source) -> Demonstration:
 def _check_reachable(kinematics, p, R, q_guess, which, source, t) -> np.ndarray:
     if which == "none":
         return np.empty((0, 6))
-    frames = range(len(t)) if which == "all" else (0, len(t) - 1)
+    frames = range(len(t))
     lo, hi = kinematics.arm.joint_limits[:, 0], kinematics.arm.joint_limits[:, 1]
     q, path = np.asarray(q_guess, dtype=float), []
     for k in frames:

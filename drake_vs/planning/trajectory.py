@@ -1,0 +1,91 @@
+"""A plan (or its Kalman reference) as Drake trajectory sources for the tracking controller.
+
+The tracking law of seed 001 section 6.5 is ``v = L_hat^+ (xi_dot - lambda e)``, ``e = s - xi(t)``:
+the controller needs the desired features ``xi(t)`` and, as feed-forward, their rate
+``xi_dot(t)``.  The plan's features are joined by straight segments (Drake's first-order-hold
+``PiecewisePolynomial``), whose derivative is the plan's own per-step rate
+``(xi_{k+1} - xi_k) / dt``, constant over each planning step [t_k, t_k+1) (the step the plan's
+twist is held over).  Before the first knot and after the last the value is held and the rate
+is zero (``TrajectorySource``'s ``zero_derivatives_beyond_limits``).
+
+The gain schedule (lambda = 0.75 for the first 4/5 of the plan, 0.1 after; seed 001 Exp. 1) is a
+zero-order-hold trajectory on its own output.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_vs.intrinsics import CameraIntrinsics
+
+SOURCES = ("plan", "reference")
+UNITS = ("normalized", "pixels")
+
+
+def feature_trajectory(plan, units: str = "normalized", source: str = "plan",
+                       intrinsics: CameraIntrinsics | None = None) -> PiecewisePolynomial:
+    """First-order hold through the plan's (or reference's) features, interleaved
+    ``x0, y0, x1, ...`` in normalized coordinates (``units='normalized'``) or ``u0, v0, ...`` px."""
+    if source not in SOURCES:
+        raise ValueError(f"source '{source}' is not one of {', '.join(SOURCES)}")
+    if units not in UNITS:
+        raise ValueError(f"units '{units}' is not one of {', '.join(UNITS)}")
+    pixels = plan.features if source == "plan" else plan.reference_features
+    if units == "normalized":
+        intrinsics = intrinsics or plan.workcell.intrinsics
+        values = intrinsics.pixel_to_normalized(pixels)
+    else:
+        values = pixels
+    K = len(plan.t)
+    return PiecewisePolynomial.FirstOrderHold(plan.t, values.reshape(K, -1).T)
+
+
+def gain_schedule(duration: float, gains=(0.75, 0.1), switch_fraction: float = 0.8, start: float = 0.0
+                  ) -> PiecewisePolynomial:
+    """Zero-order hold: ``gains[0]`` on [start, start + switch_fraction duration), then ``gains[1]``."""
+    if not 0.0 < switch_fraction < 1.0:
+        raise ValueError(f"switch_fraction must be in (0, 1), got {switch_fraction}")
+    if not duration > 0:
+        raise ValueError(f"duration must be positive, got {duration}")
+    breaks = [start, start + switch_fraction * duration, start + duration]
+    return PiecewisePolynomial.ZeroOrderHold(breaks, np.array([[gains[0], gains[1], gains[1]]]))
+
+
+def plan_trajectory_source(plan, units: str = "normalized", source: str = "plan",
+                           intrinsics: CameraIntrinsics | None = None, gains=(0.75, 0.1),
+                           switch_fraction: float = 0.8) -> Diagram:
+    """A diagram with the plan as outputs for the tracking controller.
+
+    .. pydrake_system::
+
+        name: PlanTrajectorySource
+        output_ports:
+        - desired_features
+        - desired_feature_velocities
+        - desired_depths
+        - gain
+
+    ``desired_features`` (2N) and ``desired_feature_velocities`` (2N, per second) in ``units``;
+    ``desired_depths`` (N, m) the plan's feature depths (first-order hold; for
+    ``source='reference'`` the plan's too, the reference has none); ``gain`` the scalar schedule.
+    """
+    xi = feature_trajectory(plan, units, source, intrinsics)
+    n2 = xi.rows()
+    builder = DiagramBuilder()
+    features = builder.AddNamedSystem("features", TrajectorySource(xi, output_derivative_order=1,
+                                                                   zero_derivatives_beyond_limits=True))
+    split = builder.AddNamedSystem("split", Demultiplexer([n2, n2]))
+    builder.Connect(features.get_output_port(), split.get_input_port())
+    builder.ExportOutput(split.get_output_port(0), "desired_features")
+    builder.ExportOutput(split.get_output_port(1), "desired_feature_velocities")
+    depths = builder.AddNamedSystem("depths", TrajectorySource(PiecewisePolynomial.FirstOrderHold(plan.t, plan.depths.T)))
+    builder.ExportOutput(depths.get_output_port(), "desired_depths")
+    gain = builder.AddNamedSystem("gain", TrajectorySource(gain_schedule(plan.duration, gains, switch_fraction,
+                                                                         float(plan.t[0]))))
+    builder.ExportOutput(gain.get_output_port(), "gain")
+    diagram = builder.Build()
+    diagram.set_name("PlanTrajectorySource")
+    return diagram

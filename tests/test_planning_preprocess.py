@@ -1,0 +1,44 @@
+"""Preprocessing: the 3-point moving average, linear resampling, and twists from poses."""
+
+import numpy as np
+
+from drake_vs.planning.demonstrations import Demonstration
+from drake_vs.planning.preprocess import align_demonstrations, moving_average_3, resample_linear
+from drake_vs.se3 import theta_u_from_rotation_matrix
+
+
+def test_moving_average_keeps_the_ends():
+    x = np.array([0.0, 3.0, 0.0, 6.0, 1.0])
+    np.testing.assert_allclose(moving_average_3(x), [0.0, 1.0, 3.0, 7.0 / 3.0, 1.0])
+
+
+def test_resampling_is_exact_on_piecewise_linear_data():
+    t = np.array([0.0, 0.5, 0.7, 2.0])
+    values = np.column_stack([2 * t + 1, -t])
+    out = resample_linear(t, values, 9)
+    tau = np.linspace(0, 2, 9)
+    np.testing.assert_allclose(out, np.column_stack([2 * tau + 1, -tau]), atol=1e-15)
+
+
+def _constant_twist_demo(K, twist, dt=1 / 30):
+    """A pose path under a constant twist [upsilon; omega] in C (rotation about the object's
+    origin): p_k = p_0 + k dt upsilon, R_k = exp(k dt [omega]x) R_0."""
+    upsilon, omega = np.asarray(twist[:3]), np.asarray(twist[3:])
+    angle = np.linalg.norm(omega)
+    axis = omega / angle
+    Kx = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    t = np.arange(K) * dt
+    R = [np.eye(3) + np.sin(angle * s) * Kx + (1 - np.cos(angle * s)) * Kx @ Kx for s in t]
+    return Demonstration(t=t, features=np.zeros((K, 3, 2)), p_CO=np.array([0, 0, 0.4]) + t[:, None] * upsilon,
+                         theta_u_CO=np.array([theta_u_from_rotation_matrix(Rk) for Rk in R]))
+
+
+def test_align_resamples_to_the_longest_and_recovers_a_constant_twist():
+    twist = [0.05, -0.02, 0.01, 0.0, 0.45, 0.1]
+    short, long = _constant_twist_demo(40, twist), _constant_twist_demo(61, twist)
+    aligned = align_demonstrations([short, long], smooth=False)
+    assert aligned.features.shape == (2, 61, 3, 2)
+    np.testing.assert_allclose(aligned.t, np.arange(61) / 30.0, atol=1e-15)
+    # The longest keeps its twist exactly; the short one is slowed to 61 samples (39/60 of it).
+    np.testing.assert_allclose(aligned.twists[1], np.tile(twist, (61, 1)), atol=1e-9)
+    np.testing.assert_allclose(aligned.twists[0], np.tile(np.array(twist) * 39 / 60, (61, 1)), atol=2e-5)
