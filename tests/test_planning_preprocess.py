@@ -42,3 +42,22 @@ def test_align_resamples_to_the_longest_and_recovers_a_constant_twist():
     # The longest keeps its twist exactly; the short one is slowed to 61 samples (39/60 of it).
     np.testing.assert_allclose(aligned.twists[1], np.tile(twist, (61, 1)), atol=1e-9)
     np.testing.assert_allclose(aligned.twists[0], np.tile(np.array(twist) * 39 / 60, (61, 1)), atol=2e-5)
+
+
+def test_orientations_near_half_a_turn_survive_the_theta_u_sign_flip():
+    """An object facing the camera is rotated ~180 deg: its theta-u jumps between +pi u and
+    -pi u from frame to frame; averaging must not mix the two."""
+    from drake_vs.planning.synthetic import _rotations_about
+
+    K = 9
+    R = _rotations_about(np.array([0.0, 1.0, 0.0]), np.linspace(-0.02, 0.02, K)) @ np.diag([1.0, -1.0, -1.0])
+    theta_u = np.array([theta_u_from_rotation_matrix(Rk) for Rk in R])
+    # Ry(a) Rx(pi) is a half turn for every a (trace -1), so -theta_u is the same rotation:
+    # a recorder may give either sign; alternate them.
+    theta_u[1::2] *= -1.0
+    demo = Demonstration(t=np.arange(K) / 30.0, features=np.zeros((K, 3, 2)), p_CO=np.zeros((K, 3)),
+                         theta_u_CO=theta_u)
+    aligned = align_demonstrations([demo], smooth=True)
+    # a centred 3-point mean of rotations about y by a linear angle is the middle one
+    np.testing.assert_allclose(aligned.R_CO[0], R, atol=1e-4)
+    np.testing.assert_allclose(aligned.twists[0, :-1, 3:], np.tile([0.0, 0.04 / 8 * 30, 0.0], (K - 1, 1)), atol=1e-3)

@@ -9,8 +9,11 @@ warping, which would change the velocity profiles), then the object's velocities
 * Each demonstration is resampled at K_max points evenly spread over its own time span, and
   all are then put on the common axis ``t_k = k dt`` with ``dt`` the longest demonstration's
   mean frame period: a shorter demonstration is slowed down to the common length.
-* Orientations are averaged and interpolated as theta-u vectors (between adjacent frames of a
-  continuous motion the difference from geodesic interpolation is far below the noise).
+* Orientations are averaged and interpolated as unit quaternions made sign-continuous along
+  the record (``q_k . q_{k-1} >= 0``), then renormalized: theta-u vectors cannot be averaged
+  near an angle of pi, where they jump from +pi u to -pi u (an object facing the camera is
+  there), and between adjacent frames the normalized mean is the geodesic one to far below
+  the noise.
 * Object velocities (the seed's "differentiating the pose") are forward differences of the
   resampled poses: ``upsilon_k = (p_{k+1} - p_k)/dt`` and ``omega_k = theta_u(R_{k+1} R_k^T)/dt``
   in the camera frame, the twist that carries frame k to frame k+1 under the planner's Euler
@@ -83,6 +86,14 @@ def resample_linear(t: np.ndarray, values: np.ndarray, num: int) -> np.ndarray:
     return (1.0 - w) * values[i] + w * values[i + 1]
 
 
+def continuous_quaternions(theta_u: np.ndarray) -> np.ndarray:
+    """(K, 4) unit quaternions of theta-u vectors (K, 3), signs chosen so consecutive ones have a
+    non-negative dot product (q and -q are the same rotation)."""
+    q = quaternion_from_theta_u(theta_u)
+    flips = np.r_[False, np.einsum("ki,ki->k", q[1:], q[:-1]) < 0]
+    return q * np.where(np.cumsum(flips) % 2 == 1, -1.0, 1.0)[:, None]
+
+
 def object_twists(p_CO: np.ndarray, R_CO: np.ndarray, period: float) -> np.ndarray:
     """(K, 6) forward-difference twists ``[upsilon; omega]`` in C of a sampled pose path."""
     upsilon = np.diff(p_CO, axis=0) / period
@@ -110,8 +121,8 @@ def align_demonstrations(demonstrations: list[Demonstration], smooth: bool = Tru
         features.append(resample_linear(d.t, average(d.features), K))
         if with_pose:
             positions.append(resample_linear(d.t, average(d.p_CO), K))
-            theta_u = resample_linear(d.t, average(d.theta_u_CO), K)
-            rotations.append(rotation_matrix_from_quaternion(quaternion_from_theta_u(theta_u)))
+            quaternions = resample_linear(d.t, average(continuous_quaternions(d.theta_u_CO)), K)
+            rotations.append(rotation_matrix_from_quaternion(quaternions))
     p_CO = np.array(positions) if with_pose else None
     R_CO = np.array(rotations) if with_pose else None
     twists = np.array([object_twists(p, R, period) for p, R in zip(positions, rotations)]) if with_pose else None
