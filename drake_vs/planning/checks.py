@@ -13,7 +13,8 @@ from drake_vs.planning.socp import Bounds, StepData, StepSolution
 UNITS = {
     "I-1": "px", "I-2": "px", "I-3": "px", "C-1": "m", "C-2": "m",
     "C-3 linear": "m/s", "C-3 angular": "rad/s", "R-1": "rad", "R-2": "rad",
-    "cones": "cost units (px, m/s, rad/s)",
+    "cones": "cost units (px, m/s, rad/s)", "slack negative": "px or m",
+    "I-3 realized": "px",   # the field of view on the realized features (planner.py)
 }
 #: A hard bound counts as active (binding) when the solution is within this fraction of the
 #: bound's scale (1 px, 1 m/s, 1 rad) of it.

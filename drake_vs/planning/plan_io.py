@@ -80,7 +80,7 @@ def plan_report(plan: Plan) -> dict:
             "solver_reported_mean_ms": float(solver_times.mean() * 1e3),
             "iterations_mean": float(np.mean([s.iterations for s in steps])),
         },
-        "largest_violation": {g: {"value": v, "unit": UNITS.get(g, "px" if g.startswith("I-3") else "")}
+        "largest_violation": {g: {"value": v, "unit": UNITS[g]}
                               for g, v in violations.items()},
         "slack": {
             "image_envelope_max_px": max(s.image_slack for s in steps),
