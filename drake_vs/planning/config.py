@@ -59,6 +59,9 @@ class PlanningConfig:
             planned joint angles) or ``model`` (from the previous step's variables, the seed's
             chain of Euler steps).  See docs/planning.md.
         solver_tolerance: Clarabel's tol_gap_abs, tol_gap_rel and tol_feas.
+        solver_iterative_refinement: Clarabel's iterative refinement of each KKT solve.  Off by
+            default: it halves Clarabel's time on this problem (benchmarks/bench_planning.py:
+            1.3 ms against 2.3 ms per step) and every constraint group still holds to 1e-8.
     """
 
     moving_average: bool = True
@@ -82,6 +85,7 @@ class PlanningConfig:
     q_start_deg: list[float] | None = None
     propagation: str = "kinematic"
     solver_tolerance: float = 1e-9
+    solver_iterative_refinement: bool = False
 
 
 def validate_config(config: PlanningConfig, num_points: int, where: str = "planning") -> None:

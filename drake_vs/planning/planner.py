@@ -167,7 +167,8 @@ def make_plan(demonstrations: list[Demonstration], config: PlanningConfig | None
     kinematics = ObjectKinematics(arm, workcell.intrinsics, workcell.points_O)
     bounds = planning_bounds(config, workcell, arm)
     q0 = _start_configuration(config, workcell, kinematics, reference, bounds)
-    program = StepProgram(n, bounds, planning_weights(config, n), config.solver_tolerance)
+    program = StepProgram(n, bounds, planning_weights(config, n), config.solver_tolerance,
+                          iterative_refinement=config.solver_iterative_refinement)
     rows, steps = _run_steps(program, kinematics, reference, bounds, config, q0)
     return _assemble(rows, steps, reference, program, config, workcell)
 

@@ -135,7 +135,7 @@ class StepProgram:
     """
 
     def __init__(self, num_points: int, bounds: Bounds, weights: Weights, tolerance: float = 1e-9,
-                 hard_groups=HARD_GROUPS):
+                 hard_groups=HARD_GROUPS, iterative_refinement: bool = False):
         n = num_points
         self.num_points = n
         prog = self.prog = MathematicalProgram()
@@ -179,6 +179,7 @@ class StepProgram:
         self.options = SolverOptions()
         for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
             self.options.SetOption(self.solver.id(), name, tolerance)
+        self.options.SetOption(self.solver.id(), "iterative_refinement_enable", int(iterative_refinement))
         self._envelope_A = np.zeros((4 * n, 4 * n))
         self._envelope_A[:2 * n, 2 * n:] = I2n
         self._envelope_A[2 * n:, 2 * n:] = -I2n
