@@ -81,13 +81,12 @@ def main() -> None:
         start = time.perf_counter()
         kinematics.state(q)
         kin.append(time.perf_counter() - start)
-    fresh = []
-    for d in captured[:: max(1, len(captured) // 60)]:
+    # Interleaved, so that a change of machine load hits both alike.
+    fresh, reused = [], []
+    for d in captured[:: max(1, len(captured) // 100)]:
         start = time.perf_counter()
         StepProgram(cell.num_points, bounds, weights, planning.solver_tolerance, **options).solve(d)
         fresh.append(time.perf_counter() - start)
-    reused = []
-    for d in captured[:: max(1, len(captured) // 60)]:
         start = time.perf_counter()
         program.solve(d)
         reused.append(time.perf_counter() - start)

@@ -102,7 +102,7 @@ def test_smoothing_beats_the_raw_mean_on_noisy_demonstrations(noisy_and_true):
     for name, y, y_true, smoother in cases:
         raw = _rms(y.mean(axis=0) - y_true.mean(axis=0))
         smoothed = _rms(rts_smooth(y, smoother.model(), dt).mean - y_true.mean(axis=0))
-        # measured: features 0.093 vs 0.119 px, positions 0.093 vs 0.125 mm, twists 3x better
+        # measured: features 0.087 vs 0.119 px, positions 0.093 vs 0.125 mm, twists 0.0037 vs 0.0096
         assert smoothed < 0.85 * raw, (name, smoothed, raw)
 
 
