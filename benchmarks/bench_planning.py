@@ -36,20 +36,13 @@ def _stats(seconds) -> dict:
     return {"median_ms": float(np.median(ms)), "mean_ms": float(ms.mean()), "max_ms": float(ms.max())}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--steps", type=int, default=500)
-    parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--json", default=None)
-    args = parser.parse_args()
-    pin_to_one_core()
-
+def _timed_plans(steps: int, repeat: int):
+    """(best make_plan wall time, the plan, the step data of the first run, the cell, config)."""
     period = 1.0 / 30.0
-    longest = (args.steps - 1) * period
+    longest = (steps - 1) * period
     config = simulation_1(durations=[0.94 * longest, 0.97 * longest, longest], check_reachability="none")
     generated = generate_demonstrations(config)
     planning = PlanningConfig()
-
     captured = []
     original = StepProgram.solve
 
@@ -58,31 +51,33 @@ def main() -> None:
         return original(self, data)
 
     best, plan = np.inf, None
-    for i in range(args.repeat):
-        StepProgram.solve = capture if i == 0 else original
-        start = time.perf_counter()
-        plan = planner.make_plan(generated.demonstrations, planning, workcell=generated.workcell)
-        best = min(best, time.perf_counter() - start)
-    StepProgram.solve = original
+    try:
+        for i in range(repeat):
+            StepProgram.solve = capture if i == 0 else original
+            start = time.perf_counter()
+            plan = planner.make_plan(generated.demonstrations, planning, workcell=generated.workcell)
+            best = min(best, time.perf_counter() - start)
+    finally:
+        StepProgram.solve = original
+    return best, plan, captured, generated.workcell, planning
 
-    cell = generated.workcell
+
+def _component_times(plan, captured, cell, planning) -> dict:
     arm = cell.arm()
     bounds, weights = planner.planning_bounds(planning, cell, arm), planner.planning_weights(planning, cell.num_points)
     options = dict(iterative_refinement=planning.solver_iterative_refinement)
     program = StepProgram(cell.num_points, bounds, weights, planning.solver_tolerance, **options)
-    update = []
+    update, kin, fresh, reused = [], [], [], []
     for d in captured:
         start = time.perf_counter()
         program.update(d)
         update.append(time.perf_counter() - start)
     kinematics = ObjectKinematics(arm, cell.intrinsics, cell.points_O)
-    kin = []
     for q in plan.q:
         start = time.perf_counter()
         kinematics.state(q)
         kin.append(time.perf_counter() - start)
     # Interleaved, so that a change of machine load hits both alike.
-    fresh, reused = [], []
     for d in captured[:: max(1, len(captured) // 100)]:
         start = time.perf_counter()
         StepProgram(cell.num_points, bounds, weights, planning.solver_tolerance, **options).solve(d)
@@ -90,7 +85,18 @@ def main() -> None:
         start = time.perf_counter()
         program.solve(d)
         reused.append(time.perf_counter() - start)
+    return {"coefficient_update": _stats(update), "arm_kinematics": _stats(kin),
+            "build_and_solve_fresh_each_step": _stats(fresh), "update_and_solve_reused_program": _stats(reused)}
 
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--steps", type=int, default=500)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--json", default=None)
+    args = parser.parse_args()
+    pin_to_one_core()
+    best, plan, captured, cell, planning = _timed_plans(args.steps, args.repeat)
     steps = plan.steps
     report = {
         "plan_steps": plan.num_steps,
@@ -101,10 +107,7 @@ def main() -> None:
         "solve_call": _stats([s.solve_time for s in steps]),
         "clarabel_reported": _stats([s.solver_time for s in steps]),
         "iterations_mean": float(np.mean([s.iterations for s in steps])),
-        "coefficient_update": _stats(update),
-        "arm_kinematics": _stats(kin),
-        "build_and_solve_fresh_each_step": _stats(fresh),
-        "update_and_solve_reused_program": _stats(reused),
+        **_component_times(plan, captured, cell, planning),
     }
     print(f"plan of {plan.num_steps} steps ({len(steps)} SOCPs), problem size {plan.problem_size}")
     print(f"make_plan (all of it), best of {args.repeat}: {best:.3f} s = {report['make_plan_per_step_ms']:.2f} ms/step")

@@ -66,3 +66,11 @@ def test_bad_plan_files(tmp_path, written):
     (tmp_path / "plan.csv").write_text("\n".join(lines[:3] + [",".join(bad)] + lines[4:]) + "\n")
     with pytest.raises(PlanFileError, match=r"plan.csv: row 4, column 'v0': not a finite number"):
         load_plan(tmp_path)
+
+
+def test_a_loaded_plan_can_be_plotted(written, tmp_path):
+    from drake_vs.planning.plan_plot import plot_plan
+
+    _, _, out = written
+    path = plot_plan(load_plan(out), tmp_path / "loaded.png")
+    assert path.read_bytes()[:4] == b"\x89PNG"

@@ -44,16 +44,7 @@ def _ends(ax, xy, color):
     ax.plot(*xy[-1], "x", color=color, ms=7)
 
 
-def plot_plan(plan, path: str | Path) -> Path:
-    """Write the four panels of ``plan`` (made in memory, with its reference) to ``path``."""
-    ref = plan.reference
-    demos = ref.aligned if ref is not None else None
-    n = plan.num_points
-    colors = plt.cm.tab10(np.arange(n) % 10)
-    fig = plt.figure(figsize=(14, 10.5))
-    fig.suptitle(f"plan: {plan.num_steps} steps of {plan.period * 1e3:.1f} ms, {plan.solver}", fontsize=11)
-
-    ax = fig.add_subplot(2, 2, 1, projection="3d")
+def _panel_demonstrations_3d(ax, plan, demos):
     if demos is not None:
         for m in range(demos.num_demonstrations):
             p = demos.p_CO[m]
@@ -73,36 +64,51 @@ def plot_plan(plan, path: str | Path) -> Path:
     ax.set_title("(a) demonstrated object paths (camera frame)", fontsize=10)
     ax.legend(fontsize=7)
 
-    ax = fig.add_subplot(2, 2, 2)
-    _image_axes(ax, plan, "(b) demonstrated feature paths")
-    if demos is not None:
-        for m in range(demos.num_demonstrations):
-            for i in range(n):
-                uv = demos.features[m, :, i]
-                ax.plot(uv[:, 0], uv[:, 1], color=colors[i], lw=0.8, ls=STYLES[m % len(STYLES)])
-                _ends(ax, uv, colors[i])
 
-    ax = fig.add_subplot(2, 2, 3)
+def _panel_demonstrated_images(ax, plan, demos, colors):
+    _image_axes(ax, plan, "(b) demonstrated feature paths")
+    if demos is None:
+        return
+    for m in range(demos.num_demonstrations):
+        for i in range(plan.num_points):
+            uv = demos.features[m, :, i]
+            ax.plot(uv[:, 0], uv[:, 1], color=colors[i], lw=0.8, ls=STYLES[m % len(STYLES)])
+            _ends(ax, uv, colors[i])
+
+
+def _panel_plan_image(ax, plan, colors):
     _image_axes(ax, plan, "(c) Kalman references (dashed) and plan (thick)")
-    for i in range(n):
+    for i in range(plan.num_points):
         ax.plot(*plan.reference_features[:, i].T, color=colors[i], lw=1.8, ls="--")
         ax.plot(*plan.features[:, i].T, color=colors[i], lw=2.8, label=f"feature {i}")
         _ends(ax, plan.features[:, i], colors[i])
     ax.legend(fontsize=7, loc="lower right")
 
-    ax = fig.add_subplot(2, 2, 4)
+
+def _panel_velocity(ax, plan):
     labels = ["$\\upsilon_x$", "$\\upsilon_y$", "$\\upsilon_z$", "$\\omega_x$", "$\\omega_y$", "$\\omega_z$"]
-    t = plan.t
     for j in range(6):
-        style = dict(color=f"C{j}")
-        ax.step(t, plan.twists[:, j], where="post", lw=2.2, label=labels[j] + (" (m/s)" if j < 3 else " (rad/s)"),
-                **style)
-        ax.plot(t, plan.reference_twists[:, j], lw=1.2, ls="--", **style)
+        unit = " (m/s)" if j < 3 else " (rad/s)"
+        ax.step(plan.t, plan.twists[:, j], where="post", lw=2.2, color=f"C{j}", label=labels[j] + unit)
+        ax.plot(plan.t, plan.reference_twists[:, j], lw=1.2, ls="--", color=f"C{j}")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("object velocity in C")
     ax.set_title("(d) planned object velocity (thick) and reference (dashed)", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
+
+
+def plot_plan(plan, path: str | Path) -> Path:
+    """Write the four panels of ``plan`` to ``path`` (the demonstrations' panels need the
+    in-memory reference of a plan just made; a loaded plan leaves them empty)."""
+    demos = plan.reference.aligned if plan.reference is not None else None
+    colors = plt.cm.tab10(np.arange(plan.num_points) % 10)
+    fig = plt.figure(figsize=(14, 10.5))
+    fig.suptitle(f"plan: {plan.num_steps} steps of {plan.period * 1e3:.1f} ms, {plan.solver}", fontsize=11)
+    _panel_demonstrations_3d(fig.add_subplot(2, 2, 1, projection="3d"), plan, demos)
+    _panel_demonstrated_images(fig.add_subplot(2, 2, 2), plan, demos, colors)
+    _panel_plan_image(fig.add_subplot(2, 2, 3), plan, colors)
+    _panel_velocity(fig.add_subplot(2, 2, 4), plan)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=90)

@@ -167,6 +167,29 @@ class StepProgram:
             prog.AddBoundingBoxConstraint(bounds.joint_lower, bounds.joint_upper, self.q)
         prog.AddBoundingBoxConstraint(0.0, np.inf, self.sigma_I)
         prog.AddBoundingBoxConstraint(0.0, np.inf, self.sigma_C)
+        self._add_cones_and_costs(weights)
+        self.solver = ClarabelSolver()
+        self.options = SolverOptions()
+        for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+            self.options.SetOption(self.solver.id(), name, tolerance)
+        self.options.SetOption(self.solver.id(), "iterative_refinement_enable", int(iterative_refinement))
+        self._make_update_templates()
+
+    def _make_update_templates(self) -> None:
+        """The constant parts of the matrices :meth:`update` fills in (slack columns, the
+        block-diagonal pattern of the image envelope's rotations)."""
+        n = self.num_points
+        self._envelope_A = np.zeros((4 * n, 4 * n))
+        self._envelope_A[:2 * n, 2 * n:] = np.eye(2 * n)
+        self._envelope_A[2 * n:, 2 * n:] = -np.eye(2 * n)
+        i, a, b = np.meshgrid(np.arange(n), np.arange(2), np.arange(2), indexing="ij")
+        self._block_rows, self._block_cols = (2 * i + a).ravel(), (2 * i + b).ravel()  # block-diagonal entries
+        self._cartesian_A = np.zeros((6, 6))
+        self._cartesian_A[:3, 3:] = np.eye(3)
+        self._cartesian_A[3:, 3:] = -np.eye(3)
+
+    def _add_cones_and_costs(self, weights: Weights) -> None:
+        prog, n = self.prog, self.num_points
         self.feature_cones = [prog.AddLorentzConeConstraint(np.eye(3), np.zeros(3),
                                                             np.r_[self.tau[i], self.s[2 * i:2 * i + 2]])
                               for i in range(n)]
@@ -175,17 +198,6 @@ class StepProgram:
         prog.AddLinearCost(np.r_[weights.features, weights.linear, weights.angular], self.tau)
         prog.AddLinearCost(np.full(2 * n, weights.image_slack), self.sigma_I)
         prog.AddLinearCost(np.full(3, weights.cartesian_slack), self.sigma_C)
-        self.solver = ClarabelSolver()
-        self.options = SolverOptions()
-        for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
-            self.options.SetOption(self.solver.id(), name, tolerance)
-        self.options.SetOption(self.solver.id(), "iterative_refinement_enable", int(iterative_refinement))
-        self._envelope_A = np.zeros((4 * n, 4 * n))
-        self._envelope_A[:2 * n, 2 * n:] = I2n
-        self._envelope_A[2 * n:, 2 * n:] = -I2n
-        self._cartesian_A = np.zeros((6, 6))
-        self._cartesian_A[:3, 3:] = I3
-        self._cartesian_A[3:, 3:] = -I3
 
     def size(self) -> ProblemSize:
         prog = self.prog
@@ -209,8 +221,7 @@ class StepProgram:
         n = self.num_points
         self.image_dynamics.evaluator().UpdateCoefficients(np.hstack([np.eye(2 * n), -d.dt * d.L]), d.features)
         blocks = np.zeros((2 * n, 2 * n))
-        for i in range(n):
-            blocks[2 * i:2 * i + 2, 2 * i:2 * i + 2] = d.feature_E[i]
+        blocks[self._block_rows, self._block_cols] = d.feature_E.ravel()
         A = self._envelope_A
         A[:2 * n, :2 * n] = A[2 * n:, :2 * n] = blocks
         shift = blocks @ d.reference_features
