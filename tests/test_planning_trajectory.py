@@ -68,3 +68,48 @@ def test_gain_schedule_validation():
     with pytest.raises(ValueError, match="units 'mm' is not one of"):
         from drake_vs.planning.trajectory import feature_trajectory
         feature_trajectory(None, units="mm")
+
+
+def _track(plan, source, gains=(0.75, 0.1), period=1 / 30, extra=1.0):
+    """Kinematic closed loop on the arm's exact kinematics: every control period the ideal
+    camera measures s, the law v = L^+ (xi_dot - (lambda / T) e) with e = s - xi(t) gives the
+    object twist, qdot = J_o^+ v is held over the period in 1 ms Euler steps.  The seed's
+    lambda is read as a per-sample gain (lambda / T per second)."""
+    from drake_vs.planning.kinematics import ObjectKinematics
+    from drake_vs.planning.trajectory import feature_trajectory
+
+    cell = plan.workcell
+    kinematics = ObjectKinematics(cell.arm(), cell.intrinsics, cell.points_O)
+    xi = feature_trajectory(plan, units="pixels", source=source)
+    xi_dot = xi.derivative(1)
+    q, errors, lowest_v = plan.q[0].copy(), [], np.inf
+    for i in range(int(round((plan.duration + extra) / period))):
+        t = min(i * period, plan.duration)
+        state = kinematics.state(q)
+        e = state.pixels.ravel() - xi.value(t).ravel()
+        feed_forward = xi_dot.value(t).ravel() if i * period < plan.duration else 0.0
+        gain = gains[0] if i * period < 0.8 * plan.duration else gains[1]
+        v = np.linalg.pinv(state.interaction_matrix(cell.intrinsics)) @ (feed_forward - gain / period * e)
+        qdot = np.linalg.pinv(state.J_o) @ v
+        for _ in range(int(round(period / 1e-3))):
+            q = q + 1e-3 * qdot
+        errors.append(np.abs(e).max())
+        lowest_v = min(lowest_v, state.pixels[:, 1].min())
+    return np.array(errors), lowest_v
+
+
+def test_the_plan_can_be_tracked_and_the_raw_reference_leaves_the_image():
+    """Simulation 1 through the feed-forward law: tracking the plan stays in view and settles
+    (measured: largest error 0.33 px, 0.014 px one second after the plan ends, lowest v
+    9.53 px); tracking the raw
+    Kalman reference instead takes features out of the image (lowest v -9.6 px)."""
+    from drake_vs.planning.planner import make_plan
+    from drake_vs.planning.synthetic import generate_demonstrations, simulation_1
+
+    generated = generate_demonstrations(simulation_1())
+    plan = make_plan(generated.demonstrations, workcell=generated.workcell)
+    errors, lowest_v = _track(plan, "plan")
+    assert errors.max() < 1.0 and errors[-1] < 0.05
+    assert lowest_v > -0.5 + plan.config.image_margin_px - 0.5
+    _, lowest_v_reference = _track(plan, "reference")
+    assert lowest_v_reference < -0.5
