@@ -20,7 +20,7 @@ its joint limits (by continuation of
 is made for this arm, so its demonstrations must be ones it could have done.
 
 Simulation 1 (:func:`simulation_1`): M = 3, constant velocity, 60 deg about y, 6 coplanar
-points; the demonstrations end near the top of the image: one of them leaves it (v < 0), their
+points; the demonstrations end near the top of the image: two of them leave it (v < 0), their
 mean ends inside the 10-px margin (above v = 9.5 px), the deliberate field-of-view violation
 of the seed.
 Simulation 2 (:func:`simulation_2`): M = 5, minimum-jerk ("human") timing with random
