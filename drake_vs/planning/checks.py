@@ -39,8 +39,6 @@ def step_violations(d: StepData, sol: StepSolution, bounds: Bounds) -> dict[str,
     n = len(d.features) // 2
     s = sol.features
     v = sol.twist
-    image_lower = np.tile(bounds.image_lower, n)
-    image_upper = np.tile(bounds.image_upper, n)
     feature_errors = np.linalg.norm((s - d.reference_features).reshape(n, 2), axis=1)
     cone_gaps = np.r_[feature_errors - sol.tau[:n],
                       np.linalg.norm(v[:3] - d.reference_twist[:3]) - sol.tau[n],
@@ -49,7 +47,7 @@ def step_violations(d: StepData, sol: StepSolution, bounds: Bounds) -> dict[str,
         "I-1": float(np.max(np.abs(s - d.features - d.dt * d.L @ v))),
         "I-2": float(np.max(_envelope_excess(s.reshape(n, 2), d.reference_features.reshape(n, 2), d.feature_E,
                                              d.feature_lower, d.feature_upper, sol.image_slack.reshape(n, 2)))),
-        "I-3": _box_violation(s, image_lower, image_upper),
+        "I-3": _box_violation(s.reshape(n, 2), bounds.image_lower, bounds.image_upper),
         "C-1": float(np.max(np.abs(sol.p_CO - d.p_CO - d.dt * v[:3]))),
         "C-2": float(np.max(_envelope_excess(sol.p_CO[None], d.reference_position[None], d.position_E[None],
                                              d.position_lower[None], d.position_upper[None],
@@ -65,9 +63,8 @@ def step_violations(d: StepData, sol: StepSolution, bounds: Bounds) -> dict[str,
 
 def active_groups(d: StepData, sol: StepSolution, bounds: Bounds) -> list[str]:
     """The hard groups binding at the solution, and the envelopes whose slack is in use."""
-    n = len(d.features) // 2
     active = []
-    if _box_active(sol.features, np.tile(bounds.image_lower, n), np.tile(bounds.image_upper, n)):
+    if _box_active(sol.features.reshape(-1, 2), bounds.image_lower, bounds.image_upper):
         active.append("I-3")
     if _box_active(sol.twist, bounds.twist_lower, bounds.twist_upper):
         active.append("C-3")

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
@@ -176,17 +177,30 @@ class StepProgram:
         self._make_update_templates()
 
     def _make_update_templates(self) -> None:
-        """The constant parts of the matrices :meth:`update` fills in (slack columns, the
-        block-diagonal pattern of the image envelope's rotations)."""
+        """The arrays :meth:`update` fills in, with their constant parts (identity and slack
+        columns, infinite one-sided bounds, the block-diagonal pattern of the envelope)."""
         n = self.num_points
-        self._envelope_A = np.zeros((4 * n, 4 * n))
-        self._envelope_A[:2 * n, 2 * n:] = np.eye(2 * n)
-        self._envelope_A[2 * n:, 2 * n:] = -np.eye(2 * n)
+        n2, inf = 2 * n, np.inf
+        t = self._t = SimpleNamespace()
+        t.image_A = np.hstack([np.eye(n2), np.zeros((n2, 6))])
+        t.blocks = np.zeros((n2, n2))
+        t.envelope_A = np.zeros((2 * n2, 2 * n2))
+        t.envelope_A[:n2, n2:] = np.eye(n2)
+        t.envelope_A[n2:, n2:] = -np.eye(n2)
+        t.envelope_lower = np.r_[np.zeros(n2), np.full(n2, -inf)]
+        t.envelope_upper = np.r_[np.full(n2, inf), np.zeros(n2)]
+        t.position_A = np.hstack([np.eye(3), np.zeros((3, 3))])
+        t.cartesian_A = np.zeros((6, 6))
+        t.cartesian_A[:3, 3:] = np.eye(3)
+        t.cartesian_A[3:, 3:] = -np.eye(3)
+        t.cartesian_lower = np.r_[np.zeros(3), np.full(3, -inf)]
+        t.cartesian_upper = np.r_[np.full(3, inf), np.zeros(3)]
+        t.grasp_A = np.hstack([np.eye(6), np.zeros((6, 6))])
+        t.cone_offsets = np.zeros((n, 3))
+        t.twist_offsets = np.zeros((2, 4))
+        t.eye3, t.eye4 = np.eye(3), np.eye(4)
         i, a, b = np.meshgrid(np.arange(n), np.arange(2), np.arange(2), indexing="ij")
         self._block_rows, self._block_cols = (2 * i + a).ravel(), (2 * i + b).ravel()  # block-diagonal entries
-        self._cartesian_A = np.zeros((6, 6))
-        self._cartesian_A[:3, 3:] = np.eye(3)
-        self._cartesian_A[3:, 3:] = -np.eye(3)
 
     def _add_cones_and_costs(self, weights: Weights) -> None:
         prog, n = self.prog, self.num_points
@@ -217,30 +231,42 @@ class StepProgram:
                                                       self.image_upper if upper is None else upper)
 
     def update(self, d: StepData) -> None:
-        """Set the coefficients of every step-dependent binding from ``d``."""
-        n = self.num_points
-        self.image_dynamics.evaluator().UpdateCoefficients(np.hstack([np.eye(2 * n), -d.dt * d.L]), d.features)
-        blocks = np.zeros((2 * n, 2 * n))
+        """Set the coefficients of every step-dependent binding from ``d`` (into preallocated
+        arrays: this runs once per step, and small NumPy calls cost about a microsecond each)."""
+        n2 = 2 * self.num_points
+        t = self._t
+        t.image_A[:, n2:] = d.L
+        t.image_A[:, n2:] *= -d.dt
+        self.image_dynamics.evaluator().UpdateCoefficients(t.image_A, d.features)
+        blocks = t.blocks
         blocks[self._block_rows, self._block_cols] = d.feature_E.ravel()
-        A = self._envelope_A
-        A[:2 * n, :2 * n] = A[2 * n:, :2 * n] = blocks
+        A = t.envelope_A
+        A[:n2, :n2] = blocks
+        A[n2:, :n2] = blocks
         shift = blocks @ d.reference_features
-        inf = np.full(2 * n, np.inf)
-        lower = np.r_[d.feature_lower.ravel() + shift, -inf]
-        upper = np.r_[inf, d.feature_upper.ravel() + shift]
-        self.image_envelope.evaluator().UpdateCoefficients(A, lower, upper)
-        self.position_update.evaluator().UpdateCoefficients(np.hstack([np.eye(3), -d.dt * np.eye(3)]), d.p_CO)
-        B = self._cartesian_A
-        B[:3, :3] = B[3:, :3] = d.position_E
+        np.add(d.feature_lower.ravel(), shift, out=t.envelope_lower[:n2])
+        np.add(d.feature_upper.ravel(), shift, out=t.envelope_upper[n2:])
+        self.image_envelope.evaluator().UpdateCoefficients(A, t.envelope_lower, t.envelope_upper)
+        t.position_A[:, 3:] = -d.dt * np.eye(3)
+        self.position_update.evaluator().UpdateCoefficients(t.position_A, d.p_CO)
+        B = t.cartesian_A
+        B[:3, :3] = d.position_E
+        B[3:, :3] = d.position_E
         shift = d.position_E @ d.reference_position
-        inf3 = np.full(3, np.inf)
-        self.cartesian_envelope.evaluator().UpdateCoefficients(
-            B, np.r_[d.position_lower + shift, -inf3], np.r_[inf3, d.position_upper + shift])
-        self.grasp.evaluator().UpdateCoefficients(np.hstack([np.eye(6), -d.dt * d.J_pinv]), d.q)
-        for i, cone in enumerate(self.feature_cones):
-            cone.evaluator().UpdateCoefficients(np.eye(3), np.r_[0.0, -d.reference_features[2 * i:2 * i + 2]])
-        self.linear_cone.evaluator().UpdateCoefficients(np.eye(4), np.r_[0.0, -d.reference_twist[:3]])
-        self.angular_cone.evaluator().UpdateCoefficients(np.eye(4), np.r_[0.0, -d.reference_twist[3:]])
+        np.add(d.position_lower, shift, out=t.cartesian_lower[:3])
+        np.add(d.position_upper, shift, out=t.cartesian_upper[3:])
+        self.cartesian_envelope.evaluator().UpdateCoefficients(B, t.cartesian_lower, t.cartesian_upper)
+        t.grasp_A[:, 6:] = d.J_pinv
+        t.grasp_A[:, 6:] *= -d.dt
+        self.grasp.evaluator().UpdateCoefficients(t.grasp_A, d.q)
+        offsets = t.cone_offsets
+        offsets[:, 1:] = -d.reference_features.reshape(-1, 2)
+        for cone, b in zip(self.feature_cones, offsets):
+            cone.evaluator().UpdateCoefficients(t.eye3, b)
+        t.twist_offsets[0, 1:] = -d.reference_twist[:3]
+        t.twist_offsets[1, 1:] = -d.reference_twist[3:]
+        self.linear_cone.evaluator().UpdateCoefficients(t.eye4, t.twist_offsets[0])
+        self.angular_cone.evaluator().UpdateCoefficients(t.eye4, t.twist_offsets[1])
 
     def solve(self, d: StepData) -> StepSolution:
         """Update for ``d`` and solve with Clarabel (never raises on failure: see ``success``)."""
