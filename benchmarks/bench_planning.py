@@ -2,6 +2,8 @@
 
 Run:  python benchmarks/bench_planning.py [--steps 500] [--repeat 3] [--json out.json]
 
+Times are CPU (thread) time unless named wall: the machine may be shared.
+
 On one core.  Plans Simulation 1's shape stretched to ``--steps`` frames (three
 constant-velocity demonstrations, 6 features, 60 deg about y, at 30 fps), and reports:
 
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
 import numpy as np
@@ -37,54 +40,62 @@ def _stats(seconds) -> dict:
 
 
 def _timed_plans(steps: int, repeat: int):
-    """(best make_plan wall time, the plan, the step data of the first run, the cell, config)."""
+    """Best make_plan wall and CPU times, the CPU time of each step's update + Solve, the plan,
+    the step data of the first run, the cell and the config.  CPU (thread) time is what the
+    process itself used: on a machine shared with other work it is far steadier than wall time."""
     period = 1.0 / 30.0
     longest = (steps - 1) * period
     config = simulation_1(durations=[0.94 * longest, 0.97 * longest, longest], check_reachability="none")
     generated = generate_demonstrations(config)
     planning = PlanningConfig()
-    captured = []
+    captured, step_cpu = [], []
     original = StepProgram.solve
 
-    def capture(self, data):
-        captured.append(data)
-        return original(self, data)
+    def instrumented(self, data):
+        if len(captured) < steps:
+            captured.append(data)
+        start = time.thread_time()
+        solution = original(self, data)
+        step_cpu.append(time.thread_time() - start)
+        return solution
 
-    best, plan = np.inf, None
+    best = {"wall_s": np.inf, "cpu_s": np.inf}
+    StepProgram.solve = instrumented
     try:
-        for i in range(repeat):
-            StepProgram.solve = capture if i == 0 else original
-            start = time.perf_counter()
+        for _ in range(repeat):
+            wall, cpu = time.perf_counter(), time.process_time()
             plan = planner.make_plan(generated.demonstrations, planning, workcell=generated.workcell)
-            best = min(best, time.perf_counter() - start)
+            best["wall_s"] = min(best["wall_s"], time.perf_counter() - wall)
+            best["cpu_s"] = min(best["cpu_s"], time.process_time() - cpu)
     finally:
         StepProgram.solve = original
-    return best, plan, captured, generated.workcell, planning
+    return best, step_cpu, plan, captured, generated.workcell, planning
 
 
 def _component_times(plan, captured, cell, planning) -> dict:
+    """CPU (thread) times of the parts of a step, and of a fresh program against the reused one."""
     arm = cell.arm()
     bounds, weights = planner.planning_bounds(planning, cell, arm), planner.planning_weights(planning, cell.num_points)
     options = dict(iterative_refinement=planning.solver_iterative_refinement)
     program = StepProgram(cell.num_points, bounds, weights, planning.solver_tolerance, **options)
     update, kin, fresh, reused = [], [], [], []
     for d in captured:
-        start = time.perf_counter()
+        start = time.thread_time()
         program.update(d)
-        update.append(time.perf_counter() - start)
+        update.append(time.thread_time() - start)
     kinematics = ObjectKinematics(arm, cell.intrinsics, cell.points_O)
     for q in plan.q:
-        start = time.perf_counter()
+        start = time.thread_time()
         kinematics.state(q)
-        kin.append(time.perf_counter() - start)
+        kin.append(time.thread_time() - start)
     # Interleaved, so that a change of machine load hits both alike.
     for d in captured[:: max(1, len(captured) // 100)]:
-        start = time.perf_counter()
+        start = time.thread_time()
         StepProgram(cell.num_points, bounds, weights, planning.solver_tolerance, **options).solve(d)
-        fresh.append(time.perf_counter() - start)
-        start = time.perf_counter()
+        fresh.append(time.thread_time() - start)
+        start = time.thread_time()
         program.solve(d)
-        reused.append(time.perf_counter() - start)
+        reused.append(time.thread_time() - start)
     return {"coefficient_update": _stats(update), "arm_kinematics": _stats(kin),
             "build_and_solve_fresh_each_step": _stats(fresh), "update_and_solve_reused_program": _stats(reused)}
 
@@ -96,22 +107,27 @@ def main() -> None:
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
     pin_to_one_core()
-    best, plan, captured, cell, planning = _timed_plans(args.steps, args.repeat)
+    best, step_cpu, plan, captured, cell, planning = _timed_plans(args.steps, args.repeat)
     steps = plan.steps
     report = {
+        "load_average_1min": os.getloadavg()[0],   # other work on the machine inflates wall times
         "plan_steps": plan.num_steps,
         "socps": len(steps),
         "problem_size": plan.problem_size,
-        "make_plan_best_s": best,
-        "make_plan_per_step_ms": best / len(steps) * 1e3,
-        "solve_call": _stats([s.solve_time for s in steps]),
+        "make_plan_best_wall_s": best["wall_s"],
+        "make_plan_best_cpu_s": best["cpu_s"],
+        "make_plan_cpu_per_step_ms": best["cpu_s"] / len(steps) * 1e3,
+        "update_and_solve_cpu": _stats(step_cpu),
+        "solve_call_wall": _stats([s.solve_time for s in steps]),
         "clarabel_reported": _stats([s.solver_time for s in steps]),
         "iterations_mean": float(np.mean([s.iterations for s in steps])),
         **_component_times(plan, captured, cell, planning),
     }
+    print(f"machine load average (1 min) at the end: {report['load_average_1min']:.1f} on {os.cpu_count()} cores")
     print(f"plan of {plan.num_steps} steps ({len(steps)} SOCPs), problem size {plan.problem_size}")
-    print(f"make_plan (all of it), best of {args.repeat}: {best:.3f} s = {report['make_plan_per_step_ms']:.2f} ms/step")
-    for key in ("solve_call", "clarabel_reported", "coefficient_update", "arm_kinematics",
+    print(f"make_plan (all of it), best of {args.repeat}: CPU {best['cpu_s']:.3f} s "
+          f"({report['make_plan_cpu_per_step_ms']:.2f} ms/step), wall {best['wall_s']:.3f} s")
+    for key in ("update_and_solve_cpu", "solve_call_wall", "clarabel_reported", "coefficient_update", "arm_kinematics",
                 "build_and_solve_fresh_each_step", "update_and_solve_reused_program"):
         s = report[key]
         print(f"  {key:34s} median {s['median_ms']:.3f} ms  mean {s['mean_ms']:.3f} ms  max {s['max_ms']:.3f} ms")

@@ -61,3 +61,17 @@ def test_orientations_near_half_a_turn_survive_the_theta_u_sign_flip():
     # a centred 3-point mean of rotations about y by a linear angle is the middle one
     np.testing.assert_allclose(aligned.R_CO[0], R, atol=1e-4)
     np.testing.assert_allclose(aligned.twists[0, :-1, 3:], np.tile([0.0, 0.04 / 8 * 30, 0.0], (K - 1, 1)), atol=1e-3)
+
+
+def test_batched_theta_u_matches_the_projects_theta_u():
+    from scipy.spatial.transform import Rotation
+
+    from drake_vs.planning.preprocess import theta_u_of_rotations
+
+    R = Rotation.random(50, random_state=4).as_matrix()
+    R[0] = np.diag([1.0, -1.0, -1.0])            # a half turn
+    R[1] = np.eye(3)
+    expected = np.array([theta_u_from_rotation_matrix(Rk) for Rk in R])
+    got = theta_u_of_rotations(R)
+    np.testing.assert_allclose(np.abs(got[0]), np.abs(expected[0]), atol=1e-12)  # +-pi u at a half turn
+    np.testing.assert_allclose(got[1:], expected[1:], atol=1e-12)

@@ -30,7 +30,7 @@ from drake_vs.planning.config import PlanningConfig, validate_config
 from drake_vs.planning.demonstrations import Demonstration
 from drake_vs.planning.kinematics import ObjectKinematics, ObjectState, solve_object_configuration
 from drake_vs.planning.pose_estimation import with_estimated_poses
-from drake_vs.planning.preprocess import align_demonstrations
+from drake_vs.planning.preprocess import align_demonstrations, theta_u_of_rotations
 from drake_vs.planning.reference import Reference, make_reference
 from drake_vs.planning.socp import GROUP_NAMES, HARD_GROUPS, Bounds, StepData, StepProgram, Weights
 from drake_vs.planning.workcell import Workcell, eye_to_hand_workcell
@@ -300,7 +300,7 @@ def _assemble(rows, steps, ref, program, config, workcell) -> Plan:
         features=np.array([s.pixels for s in states]),
         twists=twists,
         p_CO=np.array([r[1] for r in rows]),
-        theta_u_CO=np.array([s.theta_u_CO for s in states]),
+        theta_u_CO=theta_u_of_rotations([s.X_CO.rotation().matrix() for s in states]),
         depths=np.array([s.depths for s in states]),
         q=np.array([s.q for s in states]),
         reference_features=ref.features, reference_p_CO=ref.p_CO, reference_twists=ref.twists,

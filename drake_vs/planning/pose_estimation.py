@@ -14,7 +14,7 @@ import numpy as np
 
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.planning.demonstrations import Demonstration
-from drake_vs.se3 import theta_u_from_rotation_matrix
+from drake_vs.planning.preprocess import theta_u_of_rotations
 
 GAUSS_NEWTON_ITERATIONS = 8
 
@@ -129,6 +129,6 @@ def with_estimated_poses(demonstrations: list[Demonstration], points_O, intrinsi
             p_CO, R_CO = estimate_object_poses(d.features, points_O, intrinsics)
         except PoseEstimationError as exc:
             raise PoseEstimationError(f"{d.source}: {exc}") from None
-        theta_u = np.array([theta_u_from_rotation_matrix(R) for R in R_CO])
+        theta_u = theta_u_of_rotations(R_CO)
         out.append(Demonstration(t=d.t, features=d.features, p_CO=p_CO, theta_u_CO=theta_u, source=d.source))
     return out

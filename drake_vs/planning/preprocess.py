@@ -27,7 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_vs.planning.demonstrations import Demonstration
-from drake_vs.se3 import quaternion_from_theta_u, rotation_matrix_from_quaternion, theta_u_from_rotation_matrix
+from scipy.spatial.transform import Rotation
+
+from drake_vs.se3 import quaternion_from_theta_u, rotation_matrix_from_quaternion
 
 
 @dataclass(frozen=True)
@@ -86,6 +88,12 @@ def resample_linear(t: np.ndarray, values: np.ndarray, num: int) -> np.ndarray:
     return (1.0 - w) * values[i] + w * values[i + 1]
 
 
+def theta_u_of_rotations(R: np.ndarray) -> np.ndarray:
+    """(K, 3) theta-u vectors (angle in [0, pi] times the axis) of rotations (K, 3, 3), batched
+    (SciPy's rotation vectors: the same quantity as :func:`drake_vs.se3.theta_u_from_rotation_matrix`)."""
+    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_rotvec()
+
+
 def continuous_quaternions(theta_u: np.ndarray) -> np.ndarray:
     """(K, 4) unit quaternions of theta-u vectors (K, 3), signs chosen so consecutive ones have a
     non-negative dot product (q and -q are the same rotation)."""
@@ -98,7 +106,7 @@ def object_twists(p_CO: np.ndarray, R_CO: np.ndarray, period: float) -> np.ndarr
     """(K, 6) forward-difference twists ``[upsilon; omega]`` in C of a sampled pose path."""
     upsilon = np.diff(p_CO, axis=0) / period
     dR = np.einsum("kij,klj->kil", R_CO[1:], R_CO[:-1])  # R_{k+1} R_k^T
-    omega = np.array([theta_u_from_rotation_matrix(R) for R in dR]) / period
+    omega = theta_u_of_rotations(dR) / period
     twists = np.hstack([upsilon, omega])
     return np.vstack([twists, twists[-1:]])
 

@@ -39,9 +39,9 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from drake_vs.planning.demonstrations import Demonstration
 from drake_vs.planning.kinematics import ObjectKinematics, solve_object_configuration
+from drake_vs.planning.preprocess import theta_u_of_rotations
 from drake_vs.planning.workcell import Workcell, eye_to_hand_workcell
 from drake_vs.projection import project_points
-from drake_vs.se3 import theta_u_from_rotation_matrix
 
 #: 6 coplanar points (m) in the object frame: a 40 x 60 mm grid, z = 0.
 SIX_POINTS = [[0.02, 0.03, 0.0], [-0.02, 0.03, 0.0], [0.02, 0.0, 0.0],
@@ -242,7 +242,7 @@ def _demonstration(cell: Workcell, t, p, R, source) -> Demonstration:
     p_CP = np.einsum("kij,nj->kni", R, cell.points_O) + p[:, None, :]
     xy, _ = project_points(p_CP.reshape(-1, 3), where=f"{source}: object point")
     pixels = cell.intrinsics.normalized_to_pixel(xy).reshape(len(t), -1, 2)
-    theta_u = np.array([theta_u_from_rotation_matrix(Rk) for Rk in R])
+    theta_u = theta_u_of_rotations(R)
     return Demonstration(t=t, features=pixels, p_CO=p.copy(), theta_u_CO=theta_u, source=source)
 
 
