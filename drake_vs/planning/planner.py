@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drake_vs.planning.checks import active_groups, step_violations
+from drake_vs.planning.checks import active_by_step, violations_by_step
 from drake_vs.planning.config import PlanningConfig, validate_config
 from drake_vs.planning.demonstrations import Demonstration
 from drake_vs.planning.kinematics import ObjectKinematics, ObjectState, solve_object_configuration
@@ -214,27 +214,35 @@ def _run_steps(program, kinematics, ref, bounds, config, q0):
     intrinsics = kinematics.intrinsics
     state = kinematics.state(q0)
     position = state.p_CO.copy()
-    rows, steps = [(state, position, None)], []
+    rows, solved = [(state, position, None)], []
     for k in range(ref.num_steps - 1):
         data = _step_data(ref, k, state.pixels, position, state.q, state.interaction_matrix(intrinsics), state.J_o)
         sol, realized, retries, fov_excess = _solve_step(program, kinematics, data, config.propagation)
         if not sol.success:
             raise PlanningError(diagnose_failed_step(k, ref, data, sol, bounds, program))
-        violations = step_violations(data, sol, bounds)
-        violations["I-3 realized"] = fov_excess
         if config.propagation == "kinematic":
             next_state, position = realized, realized.p_CO.copy()
         else:
             next_state, position = _model_state(kinematics, sol.features, sol.p_CO, sol.q), sol.p_CO.copy()
-        steps.append(StepRecord(
-            status=sol.status, solve_time=sol.solve_time, solver_time=sol.solver_time, iterations=sol.iterations,
-            cost=sol.cost, violations=violations, active=active_groups(data, sol, bounds),
-            image_slack=float(sol.image_slack.max()), cartesian_slack=float(sol.cartesian_slack.max()),
-            predicted_features=sol.features,
-            realization_gap=float(np.max(np.abs(sol.features - realized.pixels.ravel()))), fov_retries=retries))
+        gap = float(np.max(np.abs(sol.features - realized.pixels.ravel())))
+        solved.append((data, sol, retries, fov_excess, gap))
         rows.append((next_state, position, sol.twist))
         state = next_state
-    return rows, steps
+    return rows, _step_records(solved, bounds)
+
+
+def _step_records(solved, bounds) -> list[StepRecord]:
+    """Check every step's solution, group by group, all steps at once."""
+    data, solutions = [s[0] for s in solved], [s[1] for s in solved]
+    violations = violations_by_step(data, solutions, bounds)
+    violations["I-3 realized"] = np.array([s[3] for s in solved])
+    active = active_by_step(solutions, bounds)
+    return [StepRecord(
+        status=sol.status, solve_time=sol.solve_time, solver_time=sol.solver_time, iterations=sol.iterations,
+        cost=sol.cost, violations={g: float(v[k]) for g, v in violations.items()}, active=active[k],
+        image_slack=float(sol.image_slack.max()), cartesian_slack=float(sol.cartesian_slack.max()),
+        predicted_features=sol.features, realization_gap=gap, fov_retries=retries)
+        for k, (_, sol, retries, _, gap) in enumerate(solved)]
 
 
 def _solve_step(program: StepProgram, kinematics, data: StepData, propagation: str):
