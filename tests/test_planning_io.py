@@ -35,6 +35,7 @@ def test_report_content(written):
     plan, paths, _ = written
     report = json.loads(paths["json"].read_text())
     assert report["solver"] == "Clarabel" and report["status"] == "kSolutionFound"
+    assert report["solver_status"] == ["Solved"] and report["per_step"][0]["solver_status"] == "Solved"
     assert report["num_socps"] == plan.num_steps - 1 == len(report["per_step"])
     assert report["problem_size"] == {"variables": 50, "lorentz_cones": 8, "linear_equality_rows": 21,
                                       "linear_inequality_rows": 30, "bounding_box_rows": 39}

@@ -146,7 +146,7 @@ def test_infeasible_step_names_the_step_and_the_groups(sim1):
     with pytest.raises(PlanningError) as info:
         make_plan(sim1.demonstrations, PlanningConfig(image_margin_px=100.0), workcell=sim1.workcell)
     message = str(info.value)
-    assert "planning step 0 (t = 0.0000 s -> 0.0333 s)" in message
+    assert "planning step 0 (t = 0.0000 s -> 0.0333 s): Clarabel returned kInfeasibleConstraints (" in message
     assert "feasible again without: I-3 field of view, C-3 velocity limits" in message
     assert "px outside the field of view" in message
 

@@ -67,6 +67,7 @@ def plan_report(plan: Plan) -> dict:
     return {
         "solver": plan.solver,
         "status": statuses[0] if len(statuses) == 1 else statuses,
+        "solver_status": sorted({s.solver_status for s in steps}),
         "num_steps": plan.num_steps,
         "num_socps": len(steps),
         "period_s": plan.period,
@@ -96,8 +97,8 @@ def plan_report(plan: Plan) -> dict:
         "config_yaml": yaml_dump_typed(plan.config) if plan.config else None,
         "columns": plan_columns(plan.num_points),
         "per_step": [
-            {"k": k, "t": float(plan.t[k]), "status": s.status, "solve_time_ms": s.solve_time * 1e3,
-             "solver_time_ms": s.solver_time * 1e3, "iterations": s.iterations, "cost": s.cost,
+            {"k": k, "t": float(plan.t[k]), "status": s.status, "solver_status": s.solver_status,
+             "solve_time_ms": s.solve_time * 1e3, "solver_time_ms": s.solver_time * 1e3, "iterations": s.iterations, "cost": s.cost,
              "active": s.active, "image_slack_px": s.image_slack, "cartesian_slack_m": s.cartesian_slack,
              "realization_gap_px": s.realization_gap, "fov_retries": s.fov_retries, "violations": s.violations}
             for k, s in enumerate(steps)],

@@ -60,6 +60,7 @@ class StepRecord:
     predicted_features: np.ndarray  # the SOCP's s (2N,) px
     realization_gap: float        # max |s - realized features at q_k+1| (px)
     fov_retries: int = 0          # re-solves with a tightened I-3 (see _solve_step)
+    solver_status: str = ""       # Clarabel's own status
 
 
 @dataclass(frozen=True)
@@ -241,7 +242,7 @@ def _step_records(solved, bounds) -> list[StepRecord]:
         status=sol.status, solve_time=sol.solve_time, solver_time=sol.solver_time, iterations=sol.iterations,
         cost=sol.cost, violations={g: float(v[k]) for g, v in violations.items()}, active=active[k],
         image_slack=float(sol.image_slack.max()), cartesian_slack=float(sol.cartesian_slack.max()),
-        predicted_features=sol.features, realization_gap=gap, fov_retries=retries)
+        predicted_features=sol.features, realization_gap=gap, fov_retries=retries, solver_status=sol.solver_status)
         for k, (_, sol, retries, _, gap) in enumerate(solved)]
 
 
@@ -278,7 +279,7 @@ def diagnose_failed_step(k, ref, data, sol, bounds, program) -> str:
     each dropped alone, make it feasible again (those are the likely-violated ones)."""
     t0, t1 = ref.t[k], ref.t[k + 1]
     head = (f"planning step {k} (t = {t0:.4f} s -> {t1:.4f} s): {SOLVER_NAME} returned {sol.status} "
-            f"after {sol.iterations} iterations")
+            f"({sol.solver_status}) after {sol.iterations} iterations")
     relievers = []
     for group in HARD_GROUPS:
         trial = StepProgram(program.num_points, bounds, _weights_of(program), hard_groups=set(HARD_GROUPS) - {group})

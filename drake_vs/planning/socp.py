@@ -111,6 +111,7 @@ class StepSolution:
     solve_time: float             # wall time of Solve (s)
     solver_time: float            # the solver's own report (s)
     iterations: int
+    solver_status: str = ""       # Clarabel's own status (e.g. Solved, PrimalInfeasible)
 
 
 @dataclass(frozen=True)
@@ -280,4 +281,5 @@ class StepProgram:
             twist=x(self.v), features=x(self.s), p_CO=x(self.p), q=x(self.q), tau=x(self.tau),
             image_slack=x(self.sigma_I), cartesian_slack=x(self.sigma_C), cost=float(result.get_optimal_cost()),
             success=bool(result.is_success()), status=str(result.get_solution_result()).split(".")[-1],
-            solve_time=elapsed, solver_time=float(details.solve_time), iterations=int(details.iterations))
+            solve_time=elapsed, solver_time=float(details.solve_time), iterations=int(details.iterations),
+            solver_status=str(details.status))
