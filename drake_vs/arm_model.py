@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, JacobianWrtVariable
@@ -135,8 +136,6 @@ def solve_configuration(arm: "ArmModel", X_CO_target: RigidTransform, q_start, t
                         max_iterations: int = 100) -> np.ndarray:
     """Joint angles with ``X_CO(q) = X_CO_target``, by Gauss-Newton on the relative twist
     from ``q_start`` (the solution nearest to it in practice).  Raises if it does not converge."""
-    import scipy.linalg
-
     q = np.array(q_start, dtype=float)
     for _ in range(max_iterations):
         context = arm.context_at(q)
