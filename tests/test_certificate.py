@@ -155,7 +155,9 @@ def test_sos_level_of_the_cubic_example_is_one():
     """dx/dt = -x + x^3, V = x^2: dV/dt < 0 exactly on 0 < x^2 < 1."""
     exponents = np.array([[0], [1], [2], [3]])
     level = largest_decreasing_level(exponents, np.array([[0.0, -1.0, 0.0, 1.0]]), np.eye(1))
-    assert level.rho == pytest.approx(1.0, abs=1e-5)
+    assert level.rho == pytest.approx(1.0, abs=1e-5) and level.solver == "Clarabel"
+    scs = largest_decreasing_level(exponents, np.array([[0.0, -1.0, 0.0, 1.0]]), np.eye(1), solver="scs")
+    assert scs.rho == pytest.approx(1.0, abs=1e-3) and scs.solver == "SCS"
     with pytest.raises(ValueError, match="solver"):
         largest_decreasing_level(exponents, np.array([[0.0, -1.0, 0.0, 1.0]]), np.eye(1), solver="mosek")
 
@@ -199,6 +201,8 @@ def test_bad_input_is_named():
         certify_region(P_OP, GEOMETRY.X_CO_desired, GAIN, weights=[1, 1, 1, 1, 1, -1])
     with pytest.raises(ValueError, match="gain"):
         certify_region(P_OP, GEOMETRY.X_CO_desired, -0.5)
+    with pytest.raises(ValueError, match="constant_depth"):
+        certify_region(P_OP, GEOMETRY.X_CO_desired, GAIN, "constant")
     with pytest.raises(ValueError, match="p_OP"):
         certify_region(P_OP[:, :2], GEOMETRY.X_CO_desired, GAIN)
 

@@ -46,7 +46,7 @@ COORDINATE_NAMES = ("tx", "ty", "tz", "rx", "ry", "rz")
 SOLVER_BACKOFF = 1e-4
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity, not value, equality
 class RegionCertificate:
     """``{x : x^T P x <= rho}`` in the pose-error coordinates of ``dynamics``.
 

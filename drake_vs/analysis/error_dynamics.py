@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.math import RigidTransform
+from scipy.spatial.transform import Rotation
 
 from drake_vs.analysis.taylor import (
     JetSpace,
@@ -40,10 +41,9 @@ from drake_vs.analysis.taylor import (
 )
 from drake_vs.control_law import DepthMode, estimated_interaction_matrix
 from drake_vs.interaction import interaction_matrix_from_features, interaction_rows
-from drake_vs.se3 import theta_u_from_rotation_matrix
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity, not value, equality
 class TaylorModel:
     """``dx/dt ~ F(x)``: the degree-``degree`` Taylor polynomial of the closed loop at the goal.
 
@@ -69,7 +69,7 @@ class TaylorModel:
         return self.space.evaluate(self.coefficients, x)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity, not value, equality
 class IbvsErrorDynamics:
     """The closed loop ``dx/dt = f(x)`` of the free camera under continuous IBVS.
 
@@ -99,6 +99,8 @@ class IbvsErrorDynamics:
         if not self.gain > 0:
             raise ValueError(f"gain: the IBVS gain must be positive, got {self.gain}")
         mode = DepthMode(self.depth_mode).value
+        if mode == DepthMode.CONSTANT.value and not (self.constant_depth is not None and self.constant_depth > 0):
+            raise ValueError(f"constant_depth: depth mode 'constant' needs a positive depth (m), got {self.constant_depth}")
         p = self.X_CO_desired.multiply(p_OP.T).T
         if np.any(p[:, 2] <= 0):
             raise ValueError(f"X_CO_desired: target points behind the camera at the goal (Z = {p[:, 2]})")
@@ -136,7 +138,7 @@ class IbvsErrorDynamics:
         R_star = self.X_CO_desired.rotation().matrix()
         R = np.einsum("ij,kjl->kil", R_star, np.transpose(R_CO, (0, 2, 1)))  # R_C*C = R_C*O R_OC
         t = self.X_CO_desired.translation()[None, :] - np.einsum("kij,kj->ki", R, p_CO)
-        r = np.array([theta_u_from_rotation_matrix(Rk) for Rk in R])
+        r = Rotation.from_matrix(R).as_rotvec()  # theta-u, angle in [0, pi]
         return np.concatenate([t / self.length_scale, r], axis=1)
 
     def coordinates_of_transforms(self, X_COs) -> np.ndarray:
