@@ -13,14 +13,22 @@ from drake_vs import load_scenario, scenario_with, simulate
 from drake_vs.analysis.certificate import agreement_with_sweep, certify_region, lyapunov_matrix
 from drake_vs.analysis.certificate_check import sample_unit_set, shrink_to_true_loop
 from drake_vs.analysis.certificate_plot import certified_slice, plot_certified_region
-from drake_vs.analysis.error_dynamics import IbvsErrorDynamics, rodrigues, right_jacobian_inverse
+from drake_vs.analysis.error_dynamics import IbvsErrorDynamics, right_jacobian_inverse, rodrigues
 from drake_vs.analysis.region import Perturbation, SweepSpec, perturbed_X_CO, run_sweep
 from drake_vs.analysis.sos_level import largest_decreasing_level
-from drake_vs.analysis.taylor import (JetSpace, exp_coefficients, matrix_power_series,
-                                      right_jacobian_inverse_coefficients, skew_jet)
+from drake_vs.analysis.taylor import (
+    JetSpace,
+    exp_coefficients,
+    matrix_power_series,
+    right_jacobian_inverse_coefficients,
+    skew_jet,
+)
 from drake_vs.control_law import ibvs_twist
+from drake_vs.loops import build_free_camera_loop
 from drake_vs.scenario import derive_geometry, make_intrinsics, target_points
 from drake_vs.se3 import pose_vector_from_rigid_transform
+
+from conftest import assert_png_drawn
 
 TUTORIAL = load_scenario("tutorial4pts")
 GEOMETRY = derive_geometry(TUTORIAL)
@@ -249,11 +257,9 @@ def test_every_start_inside_converges_on_the_exact_ode(certificate):
 def test_starts_inside_converge_in_the_drake_simulation(certificate):
     """The continuous-law Diagram (FreeCamera, PointCamera with the image check, IbvsController)
     from a boundary point and the roll and depth extremes."""
-    from drake_vs.builder import build_kinematic_loop
-
     c = certificate
     continuous = scenario_with(TUTORIAL, **{"controller.period": 0.0, "simulation.stop_tolerance": 1e-4})
-    loop = build_kinematic_loop(continuous)
+    loop = build_free_camera_loop(continuous)
     for x in _inside_starts(c, 1, seed=22):
         X_WC0 = GEOMETRY.X_WO @ c.dynamics.X_CO(x).inverse()
         r = simulate(continuous, loop=loop, initial_pose_WC=pose_vector_from_rigid_transform(X_WC0))
@@ -274,4 +280,4 @@ def test_sampled_sweep_starts_inside_the_set_all_converge(certificate, tmp_path)
     assert "starts inside the set" in c.markdown(agreement)
     assert c.to_json_dict()["rho"] == c.rho and set(c.to_json_dict()["semi_axes"]) == {"tx", "ty", "tz", "rx", "ry", "rz"}
     plot_certified_region([c], tmp_path / "certified.png", sweep=result)
-    assert (tmp_path / "certified.png").stat().st_size > 0
+    assert_png_drawn(tmp_path / "certified.png")
