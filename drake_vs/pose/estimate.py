@@ -1,0 +1,170 @@
+"""Pose estimation: pixels of the target points -> ``X_CO``, with validity, reason and RMS.
+
+:func:`estimate_pose` converts the usable pixels to normalized coordinates with the intrinsics
+it is given (a controller passes its *believed* intrinsics, so a calibration error reaches the
+pose as on a real robot), checks the input, starts from a linear solution (planar homography
+for a coplanar target, EPnP otherwise) or from a previous estimate (warm start, as a tracker
+does), and refines by Gauss-Newton on the pixel reprojection error.
+
+An estimate is invalid, with its reason, when: fewer than 4 points are usable (flagged valid
+with finite pixels); the usable model points are collinear; the image points are collinear
+(a plane seen edge-on); the linear start fails; the result puts a point behind the camera; the
+refinement does not converge; or (optionally) the RMS exceeds a bound.  An invalid estimate
+carries the identity pose (or the warm start) and an infinite RMS, never NaN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_vs.features.rotation import quaternion_from_rotation_matrix
+from drake_vs.intrinsics import CameraIntrinsics
+from drake_vs.pose.linear import LinearStartError, epnp_pose, homography_pose
+from drake_vs.pose.refine import refine_pose
+from drake_vs.pose.target import PoseTarget
+from drake_vs.se3 import rotation_matrix_from_quaternion
+
+#: Fewest points for a pose estimate.
+MIN_POSE_POINTS = 4
+
+_IDENTITY_POSE = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+@dataclass(frozen=True)
+class EstimatorOptions:
+    """Settings of :func:`estimate_pose`.
+
+    Attributes:
+        max_iterations: Gauss-Newton iterations at most.
+        tolerance: convergence: the largest step entry (m, rad) below this.
+        min_depth: a point of the estimate closer than this (m) along the optical axis is
+            behind the camera.
+        collinearity_tolerance: relative second singular value below which the centred image
+            points are a line.
+        max_rms: bound on the reprojection RMS (px) of a valid estimate, or None.
+    """
+
+    max_iterations: int = 20
+    tolerance: float = 1e-12
+    min_depth: float = 1e-6
+    collinearity_tolerance: float = 1e-6
+    max_rms: float | None = None
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """An estimate of ``X_CO``.
+
+    Attributes:
+        valid: whether the estimate can be used.
+        reason: None when valid, else why not.
+        pose_CO: (7,) pose vector ``[qw, qx, qy, qz, px, py, pz]`` (``qw >= 0``).
+        R_CO, p_CO: the same as a rotation matrix and a position (m).
+        rms: reprojection RMS (px), inf when invalid.
+        iterations: Gauss-Newton iterations.
+        start: ``homography``, ``epnp`` or ``warm`` (what the refinement started from).
+        jacobian, residual: the pixel Jacobian (2k x 6) and residual (2k) at the estimate, and
+        used: the mask of the points used (for the AutoDiff step of a PoseEstimator).
+    """
+
+    valid: bool
+    reason: str | None
+    pose_CO: np.ndarray
+    R_CO: np.ndarray
+    p_CO: np.ndarray
+    rms: float
+    iterations: int = 0
+    start: str = ""
+    jacobian: np.ndarray | None = None
+    residual: np.ndarray | None = None
+    used: np.ndarray | None = None
+
+
+def invalid_estimate(reason: str, pose=None) -> PoseEstimate:
+    pose = _IDENTITY_POSE.copy() if pose is None else np.asarray(pose, dtype=float).copy()
+    return PoseEstimate(False, reason, pose, rotation_matrix_from_quaternion(pose[:4]), pose[4:7].copy(), np.inf)
+
+
+def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsics, initial_pose=None,
+                  options: EstimatorOptions = EstimatorOptions()) -> PoseEstimate:
+    """Estimate ``X_CO`` from pixels.
+
+    Args:
+        pixels: (N, 2) or (2N,) pixel coordinates ``u0, v0, u1, ...`` of the target points.
+        valid: (N,) flags (bool or 0/1), or None for all.
+        target: the model (:class:`~drake_vs.pose.target.PoseTarget`).
+        intrinsics: the intrinsics to interpret the pixels with (the believed ones).
+        initial_pose: a pose vector (7,) to warm-start from (e.g. the previous estimate), or
+            None for the linear start.  A warm start that fails falls back to the linear one.
+        options: :class:`EstimatorOptions`.
+    """
+    uv = np.asarray(pixels, dtype=float).reshape(-1, 2)
+    if len(uv) != target.num_points:
+        raise ValueError(f"estimate_pose: {len(uv)} pixel pairs for a target of {target.num_points} points")
+    usable = np.isfinite(uv).all(axis=1)
+    if valid is not None:
+        usable &= np.asarray(valid, dtype=float) > 0.5
+    k = int(usable.sum())
+    if k < MIN_POSE_POINTS:
+        return invalid_estimate(f"{k} usable points, a pose needs at least {MIN_POSE_POINTS}", initial_pose)
+    mask = None if k == len(uv) else usable
+    geometry = target.geometry(mask)
+    if geometry.kind == "collinear":
+        return invalid_estimate("the usable target points are collinear (the rotation about their line is unobservable)",
+                                initial_pose)
+    uv = uv[usable] if mask is not None else uv
+    xy = intrinsics.pixel_to_normalized(uv)
+    if _flatness(xy) <= options.collinearity_tolerance:
+        return invalid_estimate("the image points are collinear (a degenerate view, e.g. a plane seen edge-on)",
+                                initial_pose)
+    K2, c = intrinsics.pixel_jacobian, np.array([intrinsics.cx, intrinsics.cy])
+    result, start = None, ""
+    if initial_pose is not None:
+        pose = np.asarray(initial_pose, dtype=float)
+        result = refine_pose(rotation_matrix_from_quaternion(pose[:4]), pose[4:7], geometry.points, uv, K2, c,
+                             options.max_iterations, options.tolerance, options.min_depth)
+        start = "warm"
+        if not _acceptable(result, options):
+            result = None
+    if result is None:
+        try:
+            R, p = homography_pose(geometry, xy) if geometry.kind == "coplanar" else epnp_pose(geometry, xy)
+        except (LinearStartError, np.linalg.LinAlgError) as error:
+            return invalid_estimate(f"the linear start failed: {error}", initial_pose)
+        start = "homography" if geometry.kind == "coplanar" else "epnp"
+        result = refine_pose(R, p, geometry.points, uv, K2, c, options.max_iterations, options.tolerance,
+                             options.min_depth)
+    reason = _problem(result, options)
+    if reason is not None:
+        return invalid_estimate(reason, initial_pose)
+    q = quaternion_from_rotation_matrix(result.R_CO)
+    return PoseEstimate(True, None, np.concatenate([q, result.p_CO]), result.R_CO, result.p_CO, result.rms,
+                        result.iterations, start, result.jacobian, result.residual, usable)
+
+
+def _flatness(xy) -> float:
+    """sigma_2 / sigma_1 of the centred points (k, 2): 0 for collinear points, 1 for isotropic
+    ones (closed-form eigenvalues of their 2 x 2 scatter matrix)."""
+    d = xy - xy.sum(axis=0) / len(xy)
+    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+    half_trace, gap = 0.5 * (sxx + syy), np.hypot(0.5 * (sxx - syy), sxy)
+    largest, smallest = half_trace + gap, max(half_trace - gap, 0.0)
+    return float(np.sqrt(smallest / largest)) if largest > 0 else 0.0
+
+
+def _problem(result, options: EstimatorOptions) -> str | None:
+    if result.reason is not None:
+        return result.reason
+    if not np.isfinite(result.rms):
+        return "the target is behind the camera"
+    if not result.converged:
+        return f"Gauss-Newton did not converge in {result.iterations} iterations (RMS {result.rms:.3g} px)"
+    if options.max_rms is not None and result.rms > options.max_rms:
+        return f"reprojection RMS {result.rms:.3g} px exceeds max_rms {options.max_rms:g} px"
+    return None
+
+
+def _acceptable(result, options) -> bool:
+    return _problem(result, options) is None

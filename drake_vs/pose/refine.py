@@ -1,0 +1,95 @@
+"""Gauss-Newton refinement of ``X_CO`` on the reprojection error in pixels (ViSP's virtual
+visual servoing pose, ``vpPose::poseVirtualVS``, with the full Gauss-Newton step).
+
+Residual ``r = pi_K(R p_OP + p) - uv`` (2k, pixels) with the believed intrinsics K.  The pose is
+perturbed in C, ``p_CP -> p_CP + dv + dw x p_CP``, so the Jacobian of the normalized image
+points is ``-L`` (the point interaction matrix of :mod:`drake_vs.interaction`: moving the
+points by a twist is moving the camera by its opposite) and that of the pixels is ``K2 (-L)``,
+``K2 = [[fx, skew], [0, fy]]``.  The update ``R <- exp([dw]x) R``, ``p <- exp([dw]x) p + dv``
+agrees with the perturbation to first order, so the iteration converges quadratically on
+exact data.  A step that raises the cost is halved (at most 8 times).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg.lapack import dposv
+
+from drake_vs.features.rotation import rotation_from_theta_u
+from drake_vs.interaction import interaction_matrix_from_features
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """Result of :func:`refine_pose`.
+
+    Attributes:
+        R_CO, p_CO: the refined pose.
+        rms: reprojection RMS (px): ``sqrt(mean over points of |uv_hat - uv|^2)``.
+        iterations: Gauss-Newton iterations taken.
+        converged: the last step was below the tolerance.
+        reason: None, or why the refinement stopped early (a point behind the camera, a
+            singular system).
+        jacobian: (2k, 6) the pixel Jacobian at the result (for the AutoDiff step).
+        residual: (2k,) the pixel residual at the result.
+    """
+
+    R_CO: np.ndarray
+    p_CO: np.ndarray
+    rms: float
+    iterations: int
+    converged: bool
+    reason: str | None
+    jacobian: np.ndarray | None = None
+    residual: np.ndarray | None = None
+
+
+def reprojection(R, p, points_O, K2, principal_point, min_depth):
+    """``(uv_hat (k, 2), jacobian (2k, 6))`` of the points, or None if one is not in front of
+    the camera (Z <= min_depth)."""
+    p_C = points_O @ R.T + p
+    Z = p_C[:, 2]
+    if not (Z > min_depth).all():
+        return None
+    xy = p_C[:, :2] / Z[:, None]
+    L = interaction_matrix_from_features(xy.reshape(-1), Z).reshape(-1, 2, 6)
+    J = -(K2 @ L)  # (2, 2) @ (k, 2, 6): each point's pixel rows
+    return xy @ K2.T + principal_point, J.reshape(-1, 6)
+
+
+def refine_pose(R, p, points_O, uv, K2, principal_point, max_iterations: int = 20, tolerance: float = 1e-12,
+                min_depth: float = 1e-6) -> Refinement:
+    """Gauss-Newton from ``(R, p)`` on the pixels ``uv`` (k, 2) of ``points_O`` (k, 3)."""
+    current = reprojection(R, p, points_O, K2, principal_point, min_depth)
+    if current is None:
+        return Refinement(R, p, np.inf, 0, False, "the start puts a point behind the camera")
+    uv_hat, J = current
+    r = (uv_hat - uv).reshape(-1)
+    cost = r @ r
+    converged, reason, iterations = False, None, 0
+    while iterations < max_iterations and not converged:
+        iterations += 1
+        _, step, info = dposv(J.T @ J, J.T @ r)
+        if info != 0:
+            reason = "the reprojection Jacobian is singular (degenerate configuration)"
+            break
+        step = -step
+        for _ in range(9):
+            R_d = rotation_from_theta_u(step[3:])
+            R_new, p_new = R_d @ R, R_d @ p + step[:3]
+            trial = reprojection(R_new, p_new, points_O, K2, principal_point, min_depth)
+            if trial is not None:
+                r_new = (trial[0] - uv).reshape(-1)
+                cost_new = r_new @ r_new
+                if cost_new <= cost * (1.0 + 1e-12) + 1e-300:
+                    break
+            step = 0.5 * step
+        else:
+            converged = True  # no step lowers the cost: a minimum to machine precision
+            break
+        converged = float(np.abs(step).max()) < tolerance
+        R, p, (uv_hat, J), r, cost = R_new, p_new, trial, r_new, cost_new
+    rms = float(np.sqrt(cost / len(points_O)))
+    return Refinement(R, p, rms, iterations, converged, reason, J, r)

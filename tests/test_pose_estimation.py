@@ -1,0 +1,174 @@
+"""Pose estimation from pixels: exact recovery, the error under pixel noise against the
+Gauss-Newton covariance, warm starts, believed intrinsics, and the reasons of invalid inputs."""
+
+import numpy as np
+import pytest
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+
+from conftest import homogeneous
+from drake_vs.intrinsics import CameraIntrinsics
+from drake_vs.pose import EstimatorOptions, PoseTarget, estimate_pose
+from servo_geometry import BOX, PUMA_OBJECT, SQUARE, measure, random_view
+
+K = CameraIntrinsics(800.0, 800.0, 319.5, 239.5, 640, 480)
+#: Non-square pixels, skew and an off-centre principal point.
+K_ODD = CameraIntrinsics(612.0, 655.0, 301.0, 250.0, 640, 480, skew=3.5)
+
+TARGETS = {
+    "square": (SQUARE, 0.75),
+    "puma_object": (PUMA_OBJECT, 0.3),
+    "box6": (BOX, 0.6),
+    "box5": (BOX[:5], 0.6),
+    "box4": (BOX[[0, 1, 2, 4]], 0.6),
+}
+
+
+def _pixels(T_CO, points, intrinsics=K):
+    return intrinsics.normalized_to_pixel(measure(T_CO, points).features.reshape(-1, 2))
+
+
+def _errors(estimate, T_CO):
+    """(position error m, rotation error rad) by Drake's rotations."""
+    R_err = RotationMatrix(estimate.R_CO.T @ T_CO[:3, :3]).ToAngleAxis().angle()
+    return np.linalg.norm(estimate.p_CO - T_CO[:3, 3]), R_err
+
+
+@pytest.mark.parametrize("name", list(TARGETS))
+@pytest.mark.parametrize("intrinsics", [K, K_ODD], ids=["square_pixels", "odd_pixels"])
+def test_exact_pixels_give_the_pose(rng, name, intrinsics):
+    points, distance = TARGETS[name]
+    target = PoseTarget(points)
+    for _ in range(20):
+        T_CO = random_view(rng, distance=distance)
+        estimate = estimate_pose(_pixels(T_CO, points, intrinsics), None, target, intrinsics)
+        assert estimate.valid, estimate.reason
+        assert estimate.start == ("homography" if target.geometry().kind == "coplanar" else "epnp")
+        position, rotation = _errors(estimate, T_CO)
+        assert position < 1e-9 and rotation < 1e-9
+        assert estimate.rms < 1e-9
+        np.testing.assert_allclose(RigidTransform(RotationMatrix(estimate.R_CO), estimate.p_CO).GetAsMatrix4(), T_CO,
+                                   atol=1e-9)
+
+
+def test_puma_object_at_its_scenario_start():
+    """The 5-dot object of puma_eye_to_hand at its desired pose (0.3 m, facing the camera)
+    and at its start: cMo = (0.03, 0.02, 0.36) m, rotated by theta-u (8, -6, 25) deg."""
+    target = PoseTarget(PUMA_OBJECT)
+    desired = homogeneous(RotationMatrix(RollPitchYaw(np.radians([180.0, 0, 0]))).matrix(), [0, 0, 0.3])
+    tu = np.radians([8.0, -6.0, 25.0])
+    turn = RotationMatrix(AngleAxis(np.linalg.norm(tu), tu / np.linalg.norm(tu))).matrix()
+    start = homogeneous(turn @ desired[:3, :3], [0.03, 0.02, 0.36])
+    for T_CO in (desired, start):
+        estimate = estimate_pose(_pixels(T_CO, PUMA_OBJECT), None, target, K)
+        assert estimate.valid and max(_errors(estimate, T_CO)) < 1e-9
+
+
+@pytest.mark.parametrize("name", ["square", "puma_object", "box6"])
+def test_pixel_noise_error_matches_the_gauss_newton_covariance(name):
+    """0.1 px Gaussian noise (seeded): the measured RMS pose error over 300 trials is within 20 %
+    of the first-order prediction sigma^2 (J^T J)^-1 (Cramer-Rao for Gaussian pixel noise)."""
+    rng = np.random.default_rng(7)
+    points, distance = TARGETS[name]
+    target = PoseTarget(points)
+    T_CO = random_view(np.random.default_rng(11), distance=distance)
+    uv = _pixels(T_CO, points)
+    exact = estimate_pose(uv, None, target, K)
+    covariance = 0.1**2 * np.linalg.inv(exact.jacobian.T @ exact.jacobian)  # body perturbation [dp; dtheta] in C
+    deltas = []
+    for _ in range(300):
+        estimate = estimate_pose(uv + rng.normal(scale=0.1, size=uv.shape), None, target, K)
+        assert estimate.valid
+        R_d = estimate.R_CO @ T_CO[:3, :3].T  # left perturbation: R = exp([dtheta]x) R_true
+        aa = RotationMatrix(R_d).ToAngleAxis()
+        dtheta = aa.angle() * aa.axis()
+        dp = estimate.p_CO - R_d @ T_CO[:3, 3]
+        deltas.append(np.concatenate([dp, dtheta]))
+    deltas = np.array(deltas)
+    measured = np.sqrt((deltas**2).mean(axis=0))
+    predicted = np.sqrt(np.diag(covariance))
+    np.testing.assert_allclose(measured, predicted, rtol=0.2)
+
+
+def test_warm_start_converges_to_the_same_pose(rng):
+    target = PoseTarget(BOX)
+    T_CO = random_view(rng, distance=0.6)
+    uv = _pixels(T_CO, BOX)
+    cold = estimate_pose(uv, None, target, K)
+    nudged = cold.pose_CO + np.array([0.0, 0.02, -0.01, 0.01, 0.01, -0.02, 0.03])
+    warm = estimate_pose(uv, None, target, K, initial_pose=nudged)
+    assert warm.valid and warm.start == "warm"
+    np.testing.assert_allclose(warm.pose_CO, cold.pose_CO, atol=1e-12)
+    # A warm start behind the camera falls back to the linear start.
+    behind = np.array([1.0, 0, 0, 0, 0, 0, -1.0])
+    fallback = estimate_pose(uv, None, target, K, initial_pose=behind)
+    assert fallback.valid and fallback.start == "epnp"
+    np.testing.assert_allclose(fallback.pose_CO, cold.pose_CO, atol=1e-12)
+
+
+def test_the_estimate_uses_the_intrinsics_it_is_given(rng):
+    """Pixels of the true camera read with believed intrinsics 10 % off: a valid estimate,
+    centimetres off, that leaves a reprojection residual no pose removes; re-projected with
+    the believed intrinsics its pixels match the RMS it reports."""
+    believed = CameraIntrinsics(880.0, 880.0, 319.5 * 1.1, 239.5 * 1.1, 640, 480)
+    target = PoseTarget(BOX)
+    T_CO = random_view(rng, distance=0.6)
+    uv = _pixels(T_CO, BOX)
+    estimate = estimate_pose(uv, None, target, believed)
+    assert estimate.valid and _errors(estimate, T_CO)[0] > 1e-2
+    T_est = homogeneous(estimate.R_CO, estimate.p_CO)
+    rms = np.sqrt(((_pixels(T_est, BOX, believed) - uv) ** 2).sum(axis=1).mean())
+    assert rms == pytest.approx(estimate.rms, rel=1e-9) and rms > 0.1
+
+
+def _collinear_view():
+    """The square seen edge-on: the camera in the target's plane (its x axis along O's x)."""
+    R_CO = RotationMatrix.MakeXRotation(np.pi / 2).matrix()  # O's z axis along C's -y: the plane contains C's z
+    return homogeneous(R_CO, [0.0, 0.0, 0.75])
+
+
+@pytest.mark.parametrize("case,reason", [
+    ("three_valid", "3 usable points, a pose needs at least 4"),
+    ("nan_pixel", "3 usable points"),
+    ("collinear_model", "target points are collinear"),
+    ("edge_on", "image points are collinear"),
+    ("straddling", "in front of the camera"),
+    ("rms_bound", "exceeds max_rms"),
+])
+def test_bad_inputs_are_invalid_with_their_reason(rng, case, reason):
+    points, valid, options = SQUARE, None, EstimatorOptions()
+    T_CO = random_view(rng, distance=0.75)
+    uv = _pixels(T_CO, points)
+    if case == "three_valid":
+        valid = np.array([1.0, 1.0, 0.0, 1.0])
+    elif case == "nan_pixel":
+        uv[2, 0] = np.nan
+    elif case == "collinear_model":
+        points = np.array([[0.0, 0, 0], [0.1, 0, 0], [0.2, 0, 0], [0.35, 0, 0]])
+        uv = _pixels(T_CO, points)
+    elif case == "edge_on":
+        uv = _pixels(_collinear_view(), points)
+    elif case == "straddling":
+        # A tilted plane that crosses the camera's z = 0 plane: two points in front, two behind.
+        T = homogeneous(RotationMatrix.MakeYRotation(1.4).matrix(), [0.0, 0.0, 0.02])
+        p_C = points @ T[:3, :3].T + T[:3, 3]
+        assert (p_C[:, 2] > 0).any() and (p_C[:, 2] < 0).any()
+        uv = K.normalized_to_pixel(p_C[:, :2] / p_C[:, 2:])
+    elif case == "rms_bound":
+        uv = uv + rng.normal(scale=2.0, size=uv.shape)
+        points = np.vstack([points, [[0.0, 0.0, 0.0]]])
+        uv = np.vstack([uv, _pixels(T_CO, points[4:]) + 5.0])
+        options = EstimatorOptions(max_rms=0.5)
+    estimate = estimate_pose(uv, valid, PoseTarget(points), K, options=options)
+    assert not estimate.valid
+    assert reason in estimate.reason
+    assert np.isfinite(estimate.pose_CO).all() and estimate.rms == np.inf
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="N >= 4 points"):
+        PoseTarget(SQUARE[:3])
+    with pytest.raises(ValueError, match="non-finite entries in rows \\[1\\]"):
+        PoseTarget(np.vstack([SQUARE[:1], [[np.nan, 0, 0]], SQUARE[2:]]))
+    with pytest.raises(ValueError, match="3 pixel pairs for a target of 4 points"):
+        estimate_pose(np.zeros(6), None, PoseTarget(SQUARE), K)
