@@ -172,6 +172,17 @@ def test_invalid_pose_stops_the_camera_and_says_why(rng):
     assert np.abs(controller.camera_twist_output.Eval(context)).max() > 0
 
 
+def test_hybrid_with_a_lost_reference_point_stops(rng):
+    controller = ServoController(4, ServoParameters(law="hybrid", gain=0.5, reference_point=2), target_points=SQUARE)
+    context = controller.CreateDefaultContext()
+    _, _, inputs = _pose_inputs(rng, SQUARE)
+    _fix(controller, context, feature_valid=[1, 1, 1, 1.0], **inputs)
+    assert np.abs(controller.camera_twist_output.Eval(context)).max() > 0
+    _fix(controller, context, feature_valid=[1, 1, 0, 1.0])
+    np.testing.assert_array_equal(controller.camera_twist_output.Eval(context), np.zeros(6))
+    assert controller.stop_reason(context) == "hybrid (2.5-D): the reference point 2 is not valid in the image"
+
+
 def test_partitioned_with_lost_points(rng):
     controller = ServoController(6, ServoParameters(law="partitioned", gain=0.5))
     context = controller.CreateDefaultContext()

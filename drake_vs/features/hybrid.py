@@ -90,6 +90,8 @@ class HybridFeatures:
         if self.index is None:
             x, y = p_CP[0] / Z, p_CP[1] / Z
         else:
+            if m.valid is not None and not m.valid[self.index]:
+                raise FeatureUnavailable(f"hybrid (2.5-D): the reference point {self.index} is not valid in the image")
             x, y = m.features[2 * self.index], m.features[2 * self.index + 1]
         x_star, y_star = self._desired_image(g, p_DP)
         q_C = m.pose_CO

@@ -77,7 +77,7 @@ class PartitionedFeatures:
 
     def _extra(self, p):
         """(theta_z, log sigma) of interleaved point features p."""
-        return _angle_and_log_sigma(p, self.pair, self.polygon, self.area_sign)[:2]
+        return self.polygon.angle_and_log_sigma(p, self.area_sign)[:2]
 
     def value(self, m: Measurement, g: Goal | None = None) -> np.ndarray:
         p = self._points(m.features)
@@ -114,7 +114,8 @@ class PartitionedFeatures:
         dx, dy = p[2 * j] - p[2 * i], p[2 * j + 1] - p[2 * i + 1]
         d_dx, d_dy = L_points[2 * j] - L_points[2 * i], L_points[2 * j + 1] - L_points[2 * i + 1]
         theta_row = (dx * d_dy - dy * d_dx) / (dx * dx + dy * dy)
-        sigma_row = (self.polygon.area_gradient(p) @ L_points) / (2.0 * self.polygon.signed_area(p))
+        _, _, grad, signed_area = self.polygon.angle_and_log_sigma(p, self.area_sign)
+        sigma_row = (grad @ L_points) / (2.0 * signed_area)
         return np.vstack([theta_row, sigma_row])
 
 
@@ -125,41 +126,28 @@ def partitioned_twist(fs: PartitionedFeatures, m: Measurement, g: Goal, gain: fl
     of the 2N x 4 matrix L_xy."""
     s_p, s_star_p = fs._points(m.features), fs._points(g.features)
     Z, Z_star = fs.depth(m), fs.desired_depth(m, g)
-    theta, log_sigma, area = _angle_and_log_sigma(s_p, fs.pair, fs.polygon, fs.area_sign)
+    theta, log_sigma, grad, signed_area = fs.polygon.angle_and_log_sigma(s_p, fs.area_sign)
     theta_star, log_sigma_star = fs.desired_extra if s_star_p.dtype != object else fs._extra(s_star_p)
     depth_mode = DepthMode(depth_mode)
     L = estimated_interaction_matrix(s_p, Z, s_star_p, Z_star, depth_mode, constant_depth)
-    # d log sigma / d v_z for the same L_hat (mean mode: the mean of the two rows).
+    # d log sigma / d v_z = (dA/dp . L[:, v_z]) / (2 A) for the same L_hat (mean: the mean of the two).
     if depth_mode is DepthMode.DESIRED:
-        L_sigma_vz = _sigma_vz(s_star_p, L, fs.polygon)
+        L_sigma_vz = fs.polygon.log_sigma_rate(s_star_p, L[:, 2])
     elif depth_mode is DepthMode.MEAN:
-        L_sigma_vz = 0.5 * (_sigma_vz(s_p, interaction_matrix_from_features(s_p, Z), fs.polygon)
-                            + _sigma_vz(s_star_p, interaction_matrix_from_features(s_star_p, Z_star), fs.polygon))
+        L_sigma_vz = 0.5 * (fs.polygon.log_sigma_rate(s_p, interaction_matrix_from_features(s_p, Z)[:, 2])
+                            + fs.polygon.log_sigma_rate(s_star_p, interaction_matrix_from_features(s_star_p, Z_star)[:, 2]))
     else:
-        L_sigma_vz = (fs.polygon.area_gradient(s_p) @ L[:, 2]) / (2.0 * fs.area_sign * area)
+        L_sigma_vz = (grad @ L[:, 2]) / (2.0 * signed_area)
     if not _value(L_sigma_vz) > 0:
         raise FeatureUnavailable(f"partitioned: the polygon's area does not grow as the camera approaches "
                                  f"(d log sigma / d v_z = {_value(L_sigma_vz):.3g})")
     w_z = gain_wz * wrap_angle(theta - theta_star)
     v_z = -gain_vz * (log_sigma - log_sigma_star) / L_sigma_vz
-    r = gain * (s_p - s_star_p) + L[:, 2] * v_z + L[:, 5] * w_z
+    zero = 0.0 * v_z
+    r = gain * (s_p - s_star_p) + L @ np.array([zero, zero, v_z, zero, zero, w_z])
     direction, condition = pseudo_inverse_apply(L[:, _XY_COLUMNS], r, pseudo_inverse, damping)
     vx, vy, wx, wy = -direction
     return np.array([vx, vy, v_z, wx, wy, w_z]), condition
-
-
-def _sigma_vz(p, L_points, polygon):
-    return (polygon.area_gradient(p) @ L_points[:, 2]) / (2.0 * polygon.signed_area(p))
-
-
-def _angle_and_log_sigma(p, pair, polygon, area_sign):
-    """(theta_z, log sigma, |A|) of interleaved points p (float or AutoDiffXd)."""
-    i, j = pair
-    theta = _ops(p[0]).atan2(p[2 * j + 1] - p[2 * i + 1], p[2 * j] - p[2 * i])
-    area = area_sign * polygon.signed_area(p)
-    if not _value(area) > 0:
-        raise FeatureUnavailable(f"partitioned: the image polygon has collapsed or flipped (signed area {_value(area):.3g})")
-    return theta, 0.5 * _ops(area).log(area), area
 
 
 @functools.lru_cache(maxsize=64)
@@ -173,38 +161,56 @@ def desired_structure(s_star: tuple):
     cycle = _convex_hull(xy)
     if len(cycle) < 3:
         raise FeatureUnavailable("partitioned: the desired image points are collinear (no polygon area)")
-    polygon = Polygon(cycle)
-    sign = 1.0 if polygon.signed_area(xy.reshape(-1)) > 0 else -1.0
     pair = (int(min(i, j)), int(max(i, j)))
-    theta, log_sigma, _ = _angle_and_log_sigma(xy.reshape(-1), pair, polygon, sign)
+    polygon = Polygon(cycle, pair, len(xy))
+    sign = 1.0 if polygon.angle_and_log_sigma(xy.reshape(-1), 1.0, check=False)[3] > 0 else -1.0
+    theta, log_sigma, _, _ = polygon.angle_and_log_sigma(xy.reshape(-1), sign)
     return pair, polygon, sign, (float(theta), float(log_sigma))
 
 
 class Polygon:
-    """A polygon through some of N interleaved image points (vertex indices in order), with
-    the index arrays of its shoelace area precomputed (immutable)."""
+    """The two image measurements of the partitioned set as linear maps of the interleaved
+    points p (2N,), precomputed (immutable):
 
-    def __init__(self, cycle):
-        c = np.asarray(cycle)
+    * the shoelace area of a polygon through some of the points is a quadratic form,
+      ``A = p^T Q p``, so ``dA/dp = G p`` with ``G = Q + Q^T`` and ``A = (G p) . p / 2``;
+    * the segment ``(dx, dy) = p_j - p_i`` of the angle's pair is ``D p``.
+
+    ``M = [G; D]`` gives both with one product.
+    """
+
+    def __init__(self, cycle, pair, num_points: int):
         self.cycle = tuple(int(k) for k in cycle)
-        self._x, self._y = 2 * c, 2 * c + 1
-        self._x_next, self._y_next = np.roll(self._x, -1), np.roll(self._y, -1)
-        self._x_prev, self._y_prev = np.roll(self._x, 1), np.roll(self._y, 1)
+        n2 = 2 * num_points
+        Q = np.zeros((n2, n2))
+        for k, k_next in zip(self.cycle, self.cycle[1:] + self.cycle[:1]):
+            Q[2 * k, 2 * k_next + 1] += 0.5  # x_k y_next
+            Q[2 * k_next, 2 * k + 1] -= 0.5  # - x_next y_k
+        D = np.zeros((2, n2))
+        i, j = pair
+        D[0, 2 * j], D[0, 2 * i], D[1, 2 * j + 1], D[1, 2 * i + 1] = 1.0, -1.0, 1.0, -1.0
+        self._M = np.vstack([Q + Q.T, D])
 
     def __repr__(self):
         return f"Polygon({self.cycle})"
 
-    def signed_area(self, p):
-        """Shoelace area of the polygon in interleaved points p (float or AutoDiffXd)."""
-        return 0.5 * (p[self._x] @ p[self._y_next] - p[self._x_next] @ p[self._y])
+    def angle_and_log_sigma(self, p, area_sign, check=True):
+        """``(theta_z, log sigma, dA/dp, signed A)`` of interleaved points p (float or AutoDiffXd)."""
+        out = self._M @ p
+        grad = out[:-2]
+        signed = 0.5 * (grad @ p)
+        area = area_sign * signed
+        if check and not _value(area) > 0:
+            raise FeatureUnavailable(f"partitioned: the image polygon has collapsed or flipped (signed area {_value(area):.3g})")
+        dx, dy = out[-2], out[-1]
+        ops = _ops(dx)
+        log_sigma = 0.5 * ops.log(area) if check else 0.0
+        return ops.atan2(dy, dx), log_sigma, grad, signed
 
-    def area_gradient(self, p):
-        """d A / d p (2N,): ``dA/dx_k = (y_next - y_prev) / 2``, ``dA/dy_k = (x_prev - x_next)
-        / 2`` for the vertices, 0 for the other points."""
-        grad = np.zeros(len(p), dtype=p.dtype if p.dtype == object else float)
-        grad[self._x] = 0.5 * (p[self._y_next] - p[self._y_prev])
-        grad[self._y] = 0.5 * (p[self._x_prev] - p[self._x_next])
-        return grad
+    def log_sigma_rate(self, p, column):
+        """``d log sigma`` along a column of interaction rows: ``(dA/dp . column) / (2 A)``."""
+        grad = (self._M @ p)[:-2]
+        return (grad @ column) / (grad @ p)
 
 
 def _convex_hull(xy) -> tuple[int, ...]:

@@ -28,6 +28,7 @@ import numpy as np
 from drake_vs.control_law import DepthMode
 from drake_vs.features.base import FeatureUnavailable, Goal, Measurement, condition_number
 from drake_vs.features.rotation import (
+    cross3,
     quaternion_from_theta_u,
     quaternion_product,
     rotation_from_quaternion,
@@ -139,7 +140,7 @@ class PoseFeatures:
             condition = _theta_u_condition(tu) if current else 1.0
         else:
             p = m.pose_CO[4:7] if current else g.pose_CO[4:7]
-            v = gain * (m.pose_CO[4:7] - g.pose_CO[4:7]) + np.cross(p, w)
+            v = gain * (m.pose_CO[4:7] - g.pose_CO[4:7]) + cross3(p, w)
             s = np.concatenate([p, tu if current else np.zeros(3)])
             condition = condition_number(self.interaction(s))
         return np.concatenate([v, w]), condition

@@ -130,6 +130,13 @@ def skew3(a) -> np.ndarray:
     return np.array([[zero, -z, y], [z, zero, -x], [-y, x, zero]])
 
 
+def cross3(a, b) -> np.ndarray:
+    """``a x b`` of two 3-vectors (scalar arithmetic: float or AutoDiffXd)."""
+    a0, a1, a2 = _floats(a, 3)
+    b0, b1, b2 = _floats(b, 3)
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def theta_u_interaction(theta_u) -> np.ndarray:
     """``L_thetau`` (3x3) with ``d(theta u)/dt = L_thetau w`` for the theta-u of ``R_AC`` (any
     fixed frame A, e.g. the desired camera C*) and the angular velocity ``w`` of C expressed in

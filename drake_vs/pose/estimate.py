@@ -38,7 +38,8 @@ class EstimatorOptions:
 
     Attributes:
         max_iterations: Gauss-Newton iterations at most.
-        tolerance: convergence: the largest step entry (m, rad) below this.
+        tolerance: convergence: the norm of a Gauss-Newton step ``[dp; dtheta]`` (m, rad) below
+            this.
         min_depth: a point of the estimate closer than this (m) along the optical axis is
             behind the camera.
         collinearity_tolerance: relative second singular value below which the centred image

@@ -46,29 +46,35 @@ class Refinement:
     residual: np.ndarray | None = None
 
 
-def reprojection(R, p, points_O, K2, principal_point, min_depth):
-    """``(uv_hat (k, 2), jacobian (2k, 6))`` of the points, or None if one is not in front of
-    the camera (Z <= min_depth)."""
+def reprojection(R, p, points_O, K2, min_depth):
+    """``(xy_hat (k, 2), jacobian (2k, 6))``: the normalized image points of the pose and the
+    Jacobian of their pixels, or None if a point is not in front of the camera (Z <= min_depth)."""
     p_C = points_O @ R.T + p
     Z = p_C[:, 2]
-    if not (Z > min_depth).all():
+    if not Z.min() > min_depth:
         return None
     xy = p_C[:, :2] / Z[:, None]
     L = interaction_matrix_from_features(xy.reshape(-1), Z).reshape(-1, 2, 6)
-    J = -(K2 @ L)  # (2, 2) @ (k, 2, 6): each point's pixel rows
-    return xy @ K2.T + principal_point, J.reshape(-1, 6)
+    if K2[0, 1] == 0.0:
+        J = L * np.array([[-K2[0, 0]], [-K2[1, 1]]])
+    else:
+        J = -(K2 @ L)  # (2, 2) @ (k, 2, 6): each point's pixel rows
+    return xy, J.reshape(-1, 6)
 
 
 def refine_pose(R, p, points_O, uv, K2, principal_point, max_iterations: int = 20, tolerance: float = 1e-12,
                 min_depth: float = 1e-6) -> Refinement:
     """Gauss-Newton from ``(R, p)`` on the pixels ``uv`` (k, 2) of ``points_O`` (k, 3)."""
-    current = reprojection(R, p, points_O, K2, principal_point, min_depth)
+    # Pixel residuals are K2 (xy_hat - xy): the principal point cancels.
+    xy_measured = np.linalg.solve(K2, (uv - principal_point).T).T
+    current = reprojection(R, p, points_O, K2, min_depth)
     if current is None:
         return Refinement(R, p, np.inf, 0, False, "the start puts a point behind the camera")
-    uv_hat, J = current
-    r = (uv_hat - uv).reshape(-1)
+    xy_hat, J = current
+    r = ((xy_hat - xy_measured) @ K2.T).reshape(-1)
     cost = r @ r
     converged, reason, iterations = False, None, 0
+    tolerance_squared = tolerance * tolerance
     while iterations < max_iterations and not converged:
         iterations += 1
         _, step, info = dposv(J.T @ J, J.T @ r)
@@ -79,9 +85,9 @@ def refine_pose(R, p, points_O, uv, K2, principal_point, max_iterations: int = 2
         for _ in range(9):
             R_d = rotation_from_theta_u(step[3:])
             R_new, p_new = R_d @ R, R_d @ p + step[:3]
-            trial = reprojection(R_new, p_new, points_O, K2, principal_point, min_depth)
+            trial = reprojection(R_new, p_new, points_O, K2, min_depth)
             if trial is not None:
-                r_new = (trial[0] - uv).reshape(-1)
+                r_new = ((trial[0] - xy_measured) @ K2.T).reshape(-1)
                 cost_new = r_new @ r_new
                 if cost_new <= cost * (1.0 + 1e-12) + 1e-300:
                     break
@@ -89,7 +95,7 @@ def refine_pose(R, p, points_O, uv, K2, principal_point, max_iterations: int = 2
         else:
             converged = True  # no step lowers the cost: a minimum to machine precision
             break
-        converged = float(np.abs(step).max()) < tolerance
-        R, p, (uv_hat, J), r, cost = R_new, p_new, trial, r_new, cost_new
+        converged = float(step @ step) < tolerance_squared
+        R, p, (xy_hat, J), r, cost = R_new, p_new, trial, r_new, cost_new
     rms = float(np.sqrt(cost / len(points_O)))
     return Refinement(R, p, rms, iterations, converged, reason, J, r)
