@@ -64,21 +64,28 @@ def test_puma_object_at_its_scenario_start():
         assert estimate.valid and max(_errors(estimate, T_CO)) < 1e-9
 
 
-@pytest.mark.parametrize("name", ["square", "puma_object", "box6"])
-def test_pixel_noise_error_matches_the_gauss_newton_covariance(name):
-    """0.1 px Gaussian noise (seeded): the measured RMS pose error over 300 trials is within 20 %
-    of the first-order prediction sigma^2 (J^T J)^-1 (Cramer-Rao for Gaussian pixel noise)."""
-    rng = np.random.default_rng(7)
+def _view(name):
+    if name == "puma_object at its goal":  # puma_eye_to_hand: 0.3 m, facing the camera (weakly observable tilt)
+        return PUMA_OBJECT, homogeneous(RotationMatrix.MakeXRotation(np.pi).matrix(), [0.0, 0.0, 0.3])
     points, distance = TARGETS[name]
+    return points, random_view(np.random.default_rng(11), distance=distance)
+
+
+@pytest.mark.parametrize("name", ["square", "puma_object", "box6", "puma_object at its goal"])
+def test_pixel_noise_error_matches_the_gauss_newton_covariance(name):
+    """0.1 px Gaussian noise (seeded): every estimate is valid, and the measured RMS pose error
+    over 300 trials is within 20 % of the first-order prediction sigma^2 (J^T J)^-1 (the
+    Cramer-Rao bound for Gaussian pixel noise)."""
+    rng = np.random.default_rng(7)
+    points, T_CO = _view(name)
     target = PoseTarget(points)
-    T_CO = random_view(np.random.default_rng(11), distance=distance)
     uv = _pixels(T_CO, points)
     exact = estimate_pose(uv, None, target, K)
     covariance = 0.1**2 * np.linalg.inv(exact.jacobian.T @ exact.jacobian)  # body perturbation [dp; dtheta] in C
     deltas = []
     for _ in range(300):
         estimate = estimate_pose(uv + rng.normal(scale=0.1, size=uv.shape), None, target, K)
-        assert estimate.valid
+        assert estimate.valid, estimate.reason
         R_d = estimate.R_CO @ T_CO[:3, :3].T  # left perturbation: R = exp([dtheta]x) R_true
         aa = RotationMatrix(R_d).ToAngleAxis()
         dtheta = aa.angle() * aa.axis()

@@ -39,7 +39,9 @@ class EstimatorOptions:
     Attributes:
         max_iterations: Gauss-Newton iterations at most.
         tolerance: convergence: the norm of a Gauss-Newton step ``[dp; dtheta]`` (m, rad) below
-            this.
+            this, or
+        relative_cost_tolerance: a step lowering the squared reprojection error by less than
+            this fraction of it.
         min_depth: a point of the estimate closer than this (m) along the optical axis is
             behind the camera.
         collinearity_tolerance: relative second singular value below which the centred image
@@ -47,8 +49,9 @@ class EstimatorOptions:
         max_rms: bound on the reprojection RMS (px) of a valid estimate, or None.
     """
 
-    max_iterations: int = 20
+    max_iterations: int = 50
     tolerance: float = 1e-12
+    relative_cost_tolerance: float = 1e-10
     min_depth: float = 1e-6
     collinearity_tolerance: float = 1e-6
     max_rms: float | None = None
@@ -125,7 +128,7 @@ def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsic
     if initial_pose is not None:
         pose = np.asarray(initial_pose, dtype=float)
         result = refine_pose(rotation_matrix_from_quaternion(pose[:4]), pose[4:7], geometry.points, uv, K2, c,
-                             options.max_iterations, options.tolerance, options.min_depth)
+                             options.max_iterations, options.tolerance, options.min_depth, options.relative_cost_tolerance)
         start = "warm"
         if not _acceptable(result, options):
             result = None
@@ -136,7 +139,7 @@ def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsic
             return invalid_estimate(f"the linear start failed: {error}", initial_pose)
         start = "homography" if geometry.kind == "coplanar" else "epnp"
         result = refine_pose(R, p, geometry.points, uv, K2, c, options.max_iterations, options.tolerance,
-                             options.min_depth)
+                             options.min_depth, options.relative_cost_tolerance)
     reason = _problem(result, options)
     if reason is not None:
         return invalid_estimate(reason, initial_pose)

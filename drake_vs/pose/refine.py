@@ -7,7 +7,11 @@ points is ``-L`` (the point interaction matrix of :mod:`drake_vs.interaction`: m
 points by a twist is moving the camera by its opposite) and that of the pixels is ``K2 (-L)``,
 ``K2 = [[fx, skew], [0, fy]]``.  The update ``R <- exp([dw]x) R``, ``p <- exp([dw]x) p + dv``
 agrees with the perturbation to first order, so the iteration converges quadratically on
-exact data.  A step that raises the cost is halved (at most 8 times).
+exact data.  A step that raises the cost is halved (at most 8 times).  It stops when a step is
+below the tolerance or lowers the cost by less than ``relative_cost_tolerance`` of it: with
+noisy pixels Gauss-Newton converges only linearly, slowly where the pose is weakly observable
+(a small target seen fronto-parallel: 10-25 iterations at a rate of about 0.6), and a relative
+decrease of 1e-10 leaves the pose within about 1e-6 rad of the minimum, far inside its noise.
 """
 
 from __future__ import annotations
@@ -62,8 +66,8 @@ def reprojection(R, p, points_O, K2, min_depth):
     return xy, J.reshape(-1, 6)
 
 
-def refine_pose(R, p, points_O, uv, K2, principal_point, max_iterations: int = 20, tolerance: float = 1e-12,
-                min_depth: float = 1e-6) -> Refinement:
+def refine_pose(R, p, points_O, uv, K2, principal_point, max_iterations: int = 50, tolerance: float = 1e-12,
+                min_depth: float = 1e-6, relative_cost_tolerance: float = 1e-10) -> Refinement:
     """Gauss-Newton from ``(R, p)`` on the pixels ``uv`` (k, 2) of ``points_O`` (k, 3)."""
     # Pixel residuals are K2 (xy_hat - xy): the principal point cancels.
     xy_measured = np.linalg.solve(K2, (uv - principal_point).T).T
@@ -95,7 +99,7 @@ def refine_pose(R, p, points_O, uv, K2, principal_point, max_iterations: int = 2
         else:
             converged = True  # no step lowers the cost: a minimum to machine precision
             break
-        converged = float(step @ step) < tolerance_squared
+        converged = float(step @ step) < tolerance_squared or cost - cost_new <= relative_cost_tolerance * cost
         R, p, (xy_hat, J), r, cost = R_new, p_new, trial, r_new, cost_new
     rms = float(np.sqrt(cost / len(points_O)))
     return Refinement(R, p, rms, iterations, converged, reason, J, r)
