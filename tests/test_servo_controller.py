@@ -5,7 +5,8 @@ interaction matrices written out in the test)."""
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.analysis import Simulator
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.analysis import Simulator, Simulator_
 
 from drake_vs.features import ServoParameters
 from drake_vs.systems import IbvsController
@@ -197,17 +198,23 @@ def test_partitioned_with_lost_points(rng):
 
 
 @pytest.mark.parametrize("law", ["ibvs", "pbvs", "hybrid", "partitioned"])
-def test_autodiff_copy_agrees(rng, law):
-    controller = ServoController(6, ServoParameters(law=law, gain=0.5), target_points=BOX)
+@pytest.mark.parametrize("period", [0.0, 0.1])
+def test_autodiff_copy_agrees(rng, law, period):
+    controller = ServoController(6, ServoParameters(law=law, gain=0.5, period=period), target_points=BOX)
     ad = controller.ToAutoDiffXd()
-    c1, c2 = controller.CreateDefaultContext(), ad.CreateDefaultContext()
     _, _, inputs = _pose_inputs(rng, BOX)
     if law in ("ibvs", "partitioned"):
         del inputs["pose_CO"], inputs["desired_pose_CO"]
-    _fix(controller, c1, **inputs)
-    _fix(ad, c2, **inputs)
-    twist_ad = [v.value() for v in ad.GetOutputPort("camera_twist").Eval(c2)]
-    np.testing.assert_allclose(twist_ad, controller.camera_twist_output.Eval(c1), atol=1e-14)
+    outputs = []
+    for system, make_simulator in ((controller, Simulator), (ad, Simulator_[AutoDiffXd])):
+        simulator = make_simulator(system)
+        context = simulator.get_mutable_context()
+        _fix(system, context, **inputs)
+        simulator.Initialize()
+        outputs.append([[getattr(v, "value", lambda v=v: v)() for v in system.GetOutputPort(name).Eval(context)]
+                        for name in ("camera_twist", "feature_error")])
+    for a, b in zip(*outputs):
+        np.testing.assert_allclose(a, b, atol=1e-14)
 
 
 def test_sampled_law_holds_its_twist(rng):

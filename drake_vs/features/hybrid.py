@@ -104,7 +104,7 @@ class HybridFeatures:
 
     def desired(self, g: Goal) -> np.ndarray:
         x, y = self._desired_image(g, self._point_in(g.pose_CO))
-        return np.array([x, y, 0.0, 0.0, 0.0, 0.0], dtype=np.result_type(x, float))
+        return np.array([x, y, 0.0, 0.0, 0.0, 0.0], dtype=float if isinstance(x, (float, np.floating)) else object)
 
     def error(self, s, s_star) -> np.ndarray:
         return np.concatenate([s[:3] - s_star[:3], rotation_error_of(s, s_star)])

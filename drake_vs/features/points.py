@@ -15,6 +15,7 @@ import numpy as np
 from drake_vs.control_law import DepthMode, PseudoInverse, ibvs_twist
 from drake_vs.features.base import Goal, Measurement
 from drake_vs.interaction import interaction_matrix_from_features
+from drake_vs.se3 import scalar_value
 
 #: Fewest points for which a 6-DOF point-based law is defined.
 MIN_POINTS = 3
@@ -74,8 +75,6 @@ def usable_points(m: Measurement):
     rule of ``IbvsController``: a measured depth may be missing)."""
     if m.valid is None:
         return None
-    from drake_vs.se3 import scalar_value
-
     depths = m.depths
     if depths.dtype == object:
         finite = np.isfinite(np.array([scalar_value(z) for z in depths]))
