@@ -141,8 +141,13 @@ class PoseFeatures:
         else:
             p = m.pose_CO[4:7] if current else g.pose_CO[4:7]
             v = gain * (m.pose_CO[4:7] - g.pose_CO[4:7]) + cross3(p, w)
-            s = np.concatenate([p, tu if current else np.zeros(3)])
-            condition = condition_number(self.interaction(s))
+            if tu.dtype == object:
+                condition = float("nan")
+            else:
+                L = _TARGET_IN_CAMERA_TEMPLATE.copy()
+                L[:3, 3:] = skew3(p)
+                L[3:, 3:] = theta_u_interaction(tu) if current else np.eye(3)
+                condition = condition_number(L)
         return np.concatenate([v, w]), condition
 
     def regulated_point(self, m: Measurement, g: Goal, k, R_inc):
@@ -166,3 +171,7 @@ def _theta_u_condition(tu) -> float:
         return float("nan")
     half = 0.5 * float(np.sqrt(tu @ tu))
     return half / np.sin(half) if half > 1e-8 else 1.0
+
+
+_TARGET_IN_CAMERA_TEMPLATE = np.zeros((6, 6))
+_TARGET_IN_CAMERA_TEMPLATE[:3, :3] = -np.eye(3)

@@ -17,14 +17,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import functools
+
 import numpy as np
 
-from drake_vs.features.rotation import quaternion_from_rotation_matrix
+from drake_vs.features.rotation import quaternion_from_rotation_matrix, rotation_from_quaternion
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.pose.linear import LinearStartError, epnp_pose, homography_pose
 from drake_vs.pose.refine import refine_pose
 from drake_vs.pose.target import PoseTarget
-from drake_vs.se3 import rotation_matrix_from_quaternion
 
 #: Fewest points for a pose estimate.
 MIN_POSE_POINTS = 4
@@ -88,7 +89,7 @@ class PoseEstimate:
 
 def invalid_estimate(reason: str, pose=None) -> PoseEstimate:
     pose = _IDENTITY_POSE.copy() if pose is None else np.asarray(pose, dtype=float).copy()
-    return PoseEstimate(False, reason, pose, rotation_matrix_from_quaternion(pose[:4]), pose[4:7].copy(), np.inf)
+    return PoseEstimate(False, reason, pose, rotation_from_quaternion(pose[:4]), pose[4:7].copy(), np.inf)
 
 
 def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsics, initial_pose=None,
@@ -119,15 +120,15 @@ def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsic
         return invalid_estimate("the usable target points are collinear (the rotation about their line is unobservable)",
                                 initial_pose)
     uv = uv[usable] if mask is not None else uv
-    xy = intrinsics.pixel_to_normalized(uv)
+    K2, K2_inverse, c = _calibration(intrinsics)
+    xy = (uv - c) @ K2_inverse.T
     if _flatness(xy) <= options.collinearity_tolerance:
         return invalid_estimate("the image points are collinear (a degenerate view, e.g. a plane seen edge-on)",
                                 initial_pose)
-    K2, c = intrinsics.pixel_jacobian, np.array([intrinsics.cx, intrinsics.cy])
     result, start = None, ""
     if initial_pose is not None:
         pose = np.asarray(initial_pose, dtype=float)
-        result = refine_pose(rotation_matrix_from_quaternion(pose[:4]), pose[4:7], geometry.points, uv, K2, c,
+        result = refine_pose(rotation_from_quaternion(pose[:4]), pose[4:7], geometry.points, xy, K2,
                              options.max_iterations, options.tolerance, options.min_depth, options.relative_cost_tolerance)
         start = "warm"
         if not _acceptable(result, options):
@@ -138,7 +139,7 @@ def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsic
         except (LinearStartError, np.linalg.LinAlgError) as error:
             return invalid_estimate(f"the linear start failed: {error}", initial_pose)
         start = "homography" if geometry.kind == "coplanar" else "epnp"
-        result = refine_pose(R, p, geometry.points, uv, K2, c, options.max_iterations, options.tolerance,
+        result = refine_pose(R, p, geometry.points, xy, K2, options.max_iterations, options.tolerance,
                              options.min_depth, options.relative_cost_tolerance)
     reason = _problem(result, options)
     if reason is not None:
@@ -148,11 +149,18 @@ def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsic
                         result.iterations, start, result.jacobian, result.residual, usable)
 
 
+@functools.lru_cache(maxsize=16)
+def _calibration(intrinsics: CameraIntrinsics):
+    """``(K2, K2^-1, principal point)`` of (hashable, frozen) intrinsics, computed once."""
+    K2 = intrinsics.pixel_jacobian
+    return K2, np.linalg.inv(K2), np.array([intrinsics.cx, intrinsics.cy])
+
+
 def _flatness(xy) -> float:
     """sigma_2 / sigma_1 of the centred points (k, 2): 0 for collinear points, 1 for isotropic
     ones (closed-form eigenvalues of their 2 x 2 scatter matrix)."""
     d = xy - xy.sum(axis=0) / len(xy)
-    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+    (sxx, sxy), (_, syy) = (d.T @ d).tolist()
     half_trace, gap = 0.5 * (sxx + syy), np.hypot(0.5 * (sxx - syy), sxy)
     largest, smallest = half_trace + gap, max(half_trace - gap, 0.0)
     return float(np.sqrt(smallest / largest)) if largest > 0 else 0.0

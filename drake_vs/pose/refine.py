@@ -66,11 +66,11 @@ def reprojection(R, p, points_O, K2, min_depth):
     return xy, J.reshape(-1, 6)
 
 
-def refine_pose(R, p, points_O, uv, K2, principal_point, max_iterations: int = 50, tolerance: float = 1e-12,
+def refine_pose(R, p, points_O, xy_measured, K2, max_iterations: int = 50, tolerance: float = 1e-12,
                 min_depth: float = 1e-6, relative_cost_tolerance: float = 1e-10) -> Refinement:
-    """Gauss-Newton from ``(R, p)`` on the pixels ``uv`` (k, 2) of ``points_O`` (k, 3)."""
-    # Pixel residuals are K2 (xy_hat - xy): the principal point cancels.
-    xy_measured = np.linalg.solve(K2, (uv - principal_point).T).T
+    """Gauss-Newton from ``(R, p)`` for the image points of ``points_O`` (k, 3) measured at the
+    normalized coordinates ``xy_measured`` (k, 2); the residual is in pixels,
+    ``K2 (xy_hat - xy_measured)`` (the principal point cancels)."""
     current = reprojection(R, p, points_O, K2, min_depth)
     if current is None:
         return Refinement(R, p, np.inf, 0, False, "the start puts a point behind the camera")
