@@ -241,6 +241,7 @@ def test_sampled_law_holds_its_twist(rng):
     (dict(law="partitioned", gain_wz=-1.0), "gain_wz"),
     (dict(law="ibvs", discretization="exact_hold", period=0.1), "pose-based"),
     (dict(law="pbvs", discretization="exact_hold"), "sampled"),
+    (dict(law="hybrid", discretization="exact_hold", period=0.1, pseudo_inverse="damped"), "closed form"),
     (dict(law="pbvs", reference_point=1), "hybrid law only"),
     (dict(law="pbvs", pbvs_translation="sideways"), "pbvs_translation 'sideways'"),
 ])

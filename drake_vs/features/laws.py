@@ -134,6 +134,8 @@ class ServoParameters:
                 fail("discretization 'exact_hold' needs a sampled law (period > 0)")
             if self.depth_mode is not DepthMode.CURRENT:
                 fail("discretization 'exact_hold' uses the current pose: depth mode must be 'current'")
+            if self.form is not Form.CLOSED or self.pseudo_inverse is not PseudoInverse.PLAIN:
+                fail("discretization 'exact_hold' is a closed form: it needs form 'closed' and pseudo_inverse 'plain'")
         if self.reference_point is not None and self.law is not Law.HYBRID:
             fail("reference_point applies to the hybrid law only")
 
