@@ -153,6 +153,9 @@ def pose_estimates(repeat: int) -> dict:
         functions[name + ", cold"] = lambda uv=uv, target=target: estimate_pose(uv, None, target, K)
         functions[name + ", warm"] = lambda uv=uv, target=target, previous=previous: estimate_pose(
             uv, None, target, K, previous)
+    s, Z, _ = _measure(cases["square (4 coplanar)"][1], SQUARE)
+    m, g = Measurement(s, Z), Goal(s + 0.01, Z)
+    functions["(ibvs law numerics, for scale)"] = lambda: servo_law(ServoParameters(), m, g)
     return _best(functions, 300, repeat)
 
 
@@ -160,18 +163,23 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--json", help="also write the figures (microseconds) to this file")
+    parser.add_argument("--only", choices=["laws", "loops", "poses"], help="run one table only")
     args = parser.parse_args()
     pin_to_one_core()
-    numerics, loops, poses = law_numerics(args.repeat), loop_samples(args.repeat), pose_estimates(args.repeat)
-    print("Law numerics per sample (servo_law, 4 points):")
-    for name, t in numerics.items():
-        print(f"  {name:26s} {1e6 * t:7.1f} us   {t / numerics['ibvs']:5.2f} x ibvs")
-    print("Sampled free-camera loop, per 0.04 s sample (Simulator.AdvanceTo):")
-    for name, t in loops.items():
-        print(f"  {name:26s} {1e6 * t:7.1f} us   {t / loops['IbvsController']:5.2f} x IbvsController loop")
-    print("Pose estimate (estimate_pose):")
-    for name, t in poses.items():
-        print(f"  {name:36s} {1e6 * t:7.1f} us")
+    run = lambda table, f: f(args.repeat) if args.only in (None, table) else {}
+    numerics, loops, poses = run("laws", law_numerics), run("loops", loop_samples), run("poses", pose_estimates)
+    if numerics:
+        print("Law numerics per sample (servo_law, 4 points):")
+        for name, t in numerics.items():
+            print(f"  {name:26s} {1e6 * t:7.1f} us   {t / numerics['ibvs']:5.2f} x ibvs")
+    if loops:
+        print("Sampled free-camera loop, per 0.04 s sample (Simulator.AdvanceTo):")
+        for name, t in loops.items():
+            print(f"  {name:26s} {1e6 * t:7.1f} us   {t / loops['IbvsController']:5.2f} x IbvsController loop")
+    if poses:
+        print("Pose estimate (estimate_pose), and the ibvs law's numerics in the same run for scale:")
+        for name, t in poses.items():
+            print(f"  {name:36s} {1e6 * t:7.1f} us")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"law_numerics_us": {k: 1e6 * v for k, v in numerics.items()},
