@@ -44,6 +44,12 @@ def _floats(a, n):
     return [float(v) if isinstance(v, np.floating) else v for v in a[:n]]
 
 
+def _matrix3(entries) -> np.ndarray:
+    """3x3 array of 9 scalars in row order (a flat list and a reshape: a third of the cost of
+    ``np.array`` on nested lists)."""
+    return np.array(entries).reshape(3, 3)
+
+
 def theta_u_from_quaternion(q) -> np.ndarray:
     """Theta-u (3,) of a unit quaternion ``[w, x, y, z]`` (float or AutoDiffXd).
 
@@ -116,10 +122,10 @@ def rotation_from_theta_u(theta_u) -> np.ndarray:
         s1 = m.sin(t) / t
         h = m.sin(0.5 * t)
         s2 = 2.0 * h * h / t2  # (1 - cos t) / t^2 without the cancellation
-    return np.array([
-        [1.0 - s2 * (b * b + c * c), s2 * a * b - s1 * c, s2 * a * c + s1 * b],
-        [s2 * a * b + s1 * c, 1.0 - s2 * (a * a + c * c), s2 * b * c - s1 * a],
-        [s2 * a * c - s1 * b, s2 * b * c + s1 * a, 1.0 - s2 * (a * a + b * b)],
+    return _matrix3([
+        1.0 - s2 * (b * b + c * c), s2 * a * b - s1 * c, s2 * a * c + s1 * b,
+        s2 * a * b + s1 * c, 1.0 - s2 * (a * a + c * c), s2 * b * c - s1 * a,
+        s2 * a * c - s1 * b, s2 * b * c + s1 * a, 1.0 - s2 * (a * a + b * b),
     ])
 
 
@@ -127,7 +133,7 @@ def skew3(a) -> np.ndarray:
     """``[a]x`` with ``[a]x b = a x b`` (float or AutoDiffXd)."""
     x, y, z = _floats(a, 3)
     zero = 0.0 * x
-    return np.array([[zero, -z, y], [z, zero, -x], [-y, x, zero]])
+    return _matrix3([zero, -z, y, z, zero, -x, -y, x, zero])
 
 
 def cross3(a, b) -> np.ndarray:
@@ -165,10 +171,10 @@ def _identity_plus(phi, half) -> np.ndarray:
         k = (1.0 - h * m.cos(h) / m.sin(h)) / t2
     ha, hb, hc = half * a, half * b, half * c
     kab, kac, kbc = k * a * b, k * a * c, k * b * c
-    return np.array([
-        [1.0 + k * (a * a - t2), kab - hc, kac + hb],
-        [kab + hc, 1.0 + k * (b * b - t2), kbc - ha],
-        [kac - hb, kbc + ha, 1.0 + k * (c * c - t2)],
+    return _matrix3([
+        1.0 + k * (a * a - t2), kab - hc, kac + hb,
+        kab + hc, 1.0 + k * (b * b - t2), kbc - ha,
+        kac - hb, kbc + ha, 1.0 + k * (c * c - t2),
     ])
 
 
@@ -201,10 +207,10 @@ def rotation_from_quaternion(q) -> np.ndarray:
     wx, wy, wz = w * xs, w * ys, w * zs
     xx, xy, xz = x * xs, x * ys, x * zs
     yy, yz, zz = y * ys, y * zs, z * zs
-    return np.array([
-        [1.0 - (yy + zz), xy - wz, xz + wy],
-        [xy + wz, 1.0 - (xx + zz), yz - wx],
-        [xz - wy, yz + wx, 1.0 - (xx + yy)],
+    return _matrix3([
+        1.0 - (yy + zz), xy - wz, xz + wy,
+        xy + wz, 1.0 - (xx + zz), yz - wx,
+        xz - wy, yz + wx, 1.0 - (xx + yy),
     ])
 
 
