@@ -75,3 +75,16 @@ def test_feature_sets_need_their_inputs():
     with pytest.raises(ValueError, match=r"a point \[x, y, z\] in O"):
         HybridFeatures.for_target(BOX, (1.0, 2.0))
     assert PoseFeatures("target_in_camera").translation.value == "target_in_camera"
+
+
+@pytest.mark.parametrize("mode", ["current", "desired", "mean", "constant"])
+def test_the_ibvs_law_is_control_law_ibvs_twist_bit_for_bit(rng, mode):
+    from drake_vs.control_law import ibvs_twist
+
+    for _ in range(20):
+        m, g = measure(random_view(rng), BOX), goal_of(random_view(rng), BOX)
+        twist, condition, _ = servo_law(ServoParameters(gain=0.7, depth_mode=mode, constant_depth=0.9), m, g)
+        expected, expected_condition = ibvs_twist(m.features, m.depths, g.features, g.depths, 0.7, mode,
+                                                  constant_depth=0.9)
+        np.testing.assert_array_equal(twist, expected)
+        assert condition == expected_condition
