@@ -146,7 +146,8 @@ def test_rot180z_partitioned_converges_with_a_bounded_excursion():
     """The partitioned law keeps the depth from running away (v_z follows the polygon's area,
     which a turn about the optical axis does not change) but its four-DOF part is not decoupled
     from the large turn: measured, the largest depth is 0.848 m (1.13 x the initial 0.75 m) and
-    the camera comes as close as 0.32 m.  A 1e-4 rad tilt makes the start generic (the exact
+    the camera comes as close as 0.32 m (a point's image reaches v = 500 px, outside the 480-row
+    image, which this ideal loop ignores).  A 1e-4 rad tilt makes the start generic (the exact
     half-turn is a symmetric, unstable path whose departure round-off would decide)."""
     T_CO, T_DO = _rot180z()
     T_CO[:3, :3] = T_CO[:3, :3] @ RotationMatrix.MakeXRotation(1e-4).matrix()
