@@ -42,7 +42,7 @@ robot:
     translation: [1.1963031485746156, -0.15005, 0.6574757323419131]
     rotation: !Rpy {deg: [-90.0, 0.0, -90.0]}
   # Discrete plant at the torque-loop period: enforces joint limits, and keeps the diagram
-  # free of continuous state (fast; see drake_vs/arm_builder.py).
+  # free of continuous state (fast; see drake_vs/loops/arm_parts.py).
   plant_time_step: 0.001
   control: resolved_rate
   torque_period: 0.001
