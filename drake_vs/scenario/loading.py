@@ -22,6 +22,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
 
 from drake_vs.scenario.errors import ScenarioError
 from drake_vs.scenario.schema import Scenario
+from drake_vs.scenario.yaml_text import check_yaml_structure, read_scenario_text, short_repr
 
 # --------------------------------------------------------------------------- shipped files
 
@@ -38,14 +39,22 @@ def shipped_scenario_path(name: str) -> Path:
 
 def resolve_scenario_path(name_or_path: str | Path) -> Path:
     """A file path, or the path of a shipped scenario given by name."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    if path.suffix == "" and shipped_scenario_path(str(name_or_path)).is_file():
-        return shipped_scenario_path(str(name_or_path))
-    raise ScenarioError(
-        f"no scenario file or shipped scenario named '{name_or_path}'; shipped: {', '.join(shipped_scenario_names())}"
-    )
+    name = str(name_or_path)
+    shown = short_repr(name)[1:-1]
+    if "\x00" in name:
+        raise ScenarioError(f"'{shown}': a file name cannot hold a NUL character")
+    path = Path(name)
+    try:
+        if path.is_file():
+            return path
+        if path.exists():
+            raise ScenarioError(f"{shown}: is a folder, not a scenario file")
+        if path.suffix == "" and shipped_scenario_path(name).is_file():
+            return shipped_scenario_path(name)
+    except OSError as error:  # e.g. a name longer than the file system allows
+        raise ScenarioError(f"'{shown}': not a usable file name ({error.strerror or error})") from None
+    raise ScenarioError(f"no scenario file or shipped scenario named '{shown}'; shipped: "
+                        f"{', '.join(shipped_scenario_names())}")
 
 
 # --------------------------------------------------------------------------- loading
@@ -54,15 +63,22 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load and validate a scenario file (or a shipped scenario by name)."""
     path = resolve_scenario_path(name_or_path)
-    return scenario_from_yaml(path.read_text(), source=str(path))
+    return scenario_from_yaml(read_scenario_text(path), source=str(path))
 
 
 def scenario_from_yaml(text: str, source: str = "<string>") -> Scenario:
     """Parse and validate scenario YAML text; ``source`` names it in error messages."""
+    if not isinstance(text, str):
+        raise ScenarioError(f"{source}: scenario text must be a str, got {type(text).__name__}")
+    if not text.strip():
+        raise ScenarioError(f"{source}: is empty (a scenario gives at least target.points and poses)")
+    check_yaml_structure(text, source)
     try:
-        raw = yaml_load_data(text) or {}
+        raw = yaml_load_data(text)
     except Exception as exc:  # malformed YAML
         raise ScenarioError(f"{source}: not valid YAML: {exc}") from exc
+    if raw is None:
+        raise ScenarioError(f"{source}: is empty (only comments; a scenario gives at least target.points and poses)")
     if not isinstance(raw, dict):
         raise ScenarioError(f"{source}: a scenario is a mapping of sections, got {type(raw).__name__}")
     check_keys(raw, Scenario, source, "")
@@ -141,7 +157,7 @@ def check_keys(raw: dict, schema, source: str, path: str) -> None:
         if sub is not None and isinstance(value, dict):
             check_keys(value, sub, source, where + ".")
         elif sub is not None and value is not None and not isinstance(value, dict):
-            raise ScenarioError(f"{source}: '{where}' must be a mapping of fields, got {value!r}")
+            raise ScenarioError(f"{source}: '{where}' must be a mapping of fields, got {short_repr(value)}")
         else:
             check_value_type(value, fields[key], source, where)
 
@@ -172,19 +188,19 @@ def check_value_type(value, hint, source: str, where: str) -> None:
         _check_transform(value, source, where)
     elif base is float:
         if not _is_number(value):
-            raise ScenarioError(f"{source}: {where}: expected a number, got {value!r}")
+            raise ScenarioError(f"{source}: {where}: expected a number, got {short_repr(value)}")
     elif base is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(f"{source}: {where}: expected a whole number, got {value!r}")
+            raise ScenarioError(f"{source}: {where}: expected a whole number, got {short_repr(value)}")
     elif base is bool:
         if not isinstance(value, bool):
-            raise ScenarioError(f"{source}: {where}: expected true or false, got {value!r}")
+            raise ScenarioError(f"{source}: {where}: expected true or false, got {short_repr(value)}")
     elif base is str:
         if not isinstance(value, str):
-            raise ScenarioError(f"{source}: {where}: expected text, got {value!r}")
+            raise ScenarioError(f"{source}: {where}: expected text, got {short_repr(value)}")
     elif typing.get_origin(base) is list:
         if not isinstance(value, list):
-            raise ScenarioError(f"{source}: {where}: expected a list, got {value!r}")
+            raise ScenarioError(f"{source}: {where}: expected a list, got {short_repr(value)}")
         (item,) = typing.get_args(base)
         for i, element in enumerate(value):
             check_value_type(element, item, source, f"{where}[{i}]")
@@ -196,34 +212,34 @@ def _finite_numbers(values) -> bool:
 
 def _check_transform(value, source: str, where: str) -> None:
     if not isinstance(value, dict):
-        raise ScenarioError(f"{source}: {where}: a pose is a mapping with translation and rotation, got {value!r}")
+        raise ScenarioError(f"{source}: {where}: a pose is a mapping with translation and rotation, got {short_repr(value)}")
     unknown = set(value) - {"translation", "rotation", "base_frame", "_tag"}
     if unknown:
         raise ScenarioError(f"{source}: {where}: unknown key(s) {sorted(unknown)} (a pose has translation, rotation)")
     translation = value.get("translation", [0, 0, 0])
     if not (isinstance(translation, list) and len(translation) == 3 and _finite_numbers(translation)):
-        raise ScenarioError(f"{source}: {where}.translation: expected 3 finite numbers (m), got {translation!r}")
+        raise ScenarioError(f"{source}: {where}.translation: expected 3 finite numbers (m), got {short_repr(translation)}")
     rotation = value.get("rotation", {})
     if not isinstance(rotation, dict):
         raise ScenarioError(f"{source}: {where}.rotation: expected !Rpy {{deg: [r, p, y]}} or "
-                            f"!AngleAxis {{angle_deg: a, axis: [x, y, z]}}, got {rotation!r}")
+                            f"!AngleAxis {{angle_deg: a, axis: [x, y, z]}}, got {short_repr(rotation)}")
     tag = rotation.get("_tag")
     if tag == "!Rpy":
         deg = rotation.get("deg")
         if not (isinstance(deg, list) and len(deg) == 3 and _finite_numbers(deg)):
             raise ScenarioError(f"{source}: {where}.rotation: !Rpy needs deg: [roll, pitch, yaw] (3 finite numbers), "
-                                f"got {deg!r}")
+                                f"got {short_repr(deg)}")
     elif tag == "!AngleAxis":
         angle, axis = rotation.get("angle_deg"), rotation.get("axis")
         if not _finite_numbers([angle]):
-            raise ScenarioError(f"{source}: {where}.rotation.angle_deg: expected a finite number, got {angle!r}")
+            raise ScenarioError(f"{source}: {where}.rotation.angle_deg: expected a finite number, got {short_repr(angle)}")
         if not (isinstance(axis, list) and len(axis) == 3 and _finite_numbers(axis)):
-            raise ScenarioError(f"{source}: {where}.rotation.axis: expected 3 finite numbers, got {axis!r}")
+            raise ScenarioError(f"{source}: {where}.rotation.axis: expected 3 finite numbers, got {short_repr(axis)}")
         if np.linalg.norm([float(x) for x in axis]) < 1e-12:
             raise ScenarioError(f"{source}: {where}.rotation.axis: has zero length, so it names no rotation axis")
     elif tag not in (None, "!Identity") or (tag is None and set(rotation) - {"_tag"}):
         raise ScenarioError(f"{source}: {where}.rotation: expected !Rpy {{deg: [...]}} or !AngleAxis {{...}}, got "
-                            f"{rotation!r}")
+                            f"{short_repr(rotation)}")
 
 
 def check_finite(obj, source: str, path: str = "") -> None:

@@ -10,6 +10,7 @@ from pydrake.common.schema import Transform
 from drake_vs.arm_model import EYE_IN_HAND, EYE_TO_HAND, Mount
 from drake_vs.scenario.errors import Where
 from drake_vs.scenario.poses import checked_transform
+from drake_vs.scenario.yaml_text import short_repr
 
 ROBOT_MODELS = ("puma560",)
 ROBOT_CONTROLS = ("resolved_rate", "visual_computed_torque")
@@ -87,12 +88,12 @@ class RobotConfig:
         if self.model not in ROBOT_MODELS:
             where.field("model").fail(f"unknown robot '{self.model}'; available: {', '.join(ROBOT_MODELS)}")
         if len(self.q_initial_deg) != 6 or not np.all(np.isfinite(self.q_initial_deg)):
-            where.field("q_initial_deg").fail(f"needs 6 finite joint angles in degrees, got {self.q_initial_deg}")
+            where.field("q_initial_deg").fail(f"needs 6 finite joint angles in degrees, got {short_repr(self.q_initial_deg)}")
         if self.joint_limits_deg is not None:
             limits = np.asarray(self.joint_limits_deg, dtype=float)
             if limits.shape != (6, 2) or not np.all(limits[:, 0] < limits[:, 1]):
                 where.field("joint_limits_deg").fail(
-                    f"needs 6 [lower, upper] pairs with lower < upper, got {self.joint_limits_deg}")
+                    f"needs 6 [lower, upper] pairs with lower < upper, got {short_repr(self.joint_limits_deg)}")
         if self.mount not in _MOUNT_FRAMES:
             where.field("mount").fail(f"unknown mount '{self.mount}'; expected 'eye_in_hand' or 'eye_to_hand'")
         needed = _MOUNT_FRAMES[self.mount]

@@ -9,6 +9,7 @@ import numpy as np
 
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.scenario.errors import Where
+from drake_vs.scenario.yaml_text import short_repr
 from drake_vs.target_model import model_path, read_target_model
 
 SENSOR_KINDS = ("ideal", "rendered")
@@ -88,7 +89,7 @@ class SensorConfig:
         if not self.pixel_noise >= 0:
             where.field("pixel_noise").fail(f"must be >= 0 px, got {self.pixel_noise}")
         if any(not 0.0 <= f <= 1.0 for f in self.saved_frames):
-            where.field("saved_frames").fail(f"fractions of the run must be in [0, 1], got {self.saved_frames}")
+            where.field("saved_frames").fail(f"fractions of the run must be in [0, 1], got {short_repr(self.saved_frames)}")
         if not self.rendered:
             if self.pixel_noise > 0:
                 where.field("pixel_noise").fail("pixel noise needs the rendered sensor (sensor.kind: rendered)")

@@ -8,6 +8,7 @@ import numpy as np
 
 from drake_vs.control_law import MIN_FEATURES
 from drake_vs.scenario.errors import Where
+from drake_vs.scenario.yaml_text import short_repr
 
 
 @dataclass
@@ -25,16 +26,16 @@ class TargetConfig:
     def validate(self, where: Where, has_robot: bool) -> None:
         points_where = where.field("points")
         if any(not isinstance(p, (list, tuple)) or len(p) != 3 for p in self.points):
-            points_where.fail(f"each point needs 3 coordinates (x, y, z in metres), got {self.points}")
+            points_where.fail(f"each point needs 3 coordinates (x, y, z in metres), got {short_repr(self.points)}")
         points = np.asarray(self.points, dtype=float) if self.points else np.zeros((0, 3))
         if points.ndim != 2 or points.shape[1] != 3:
-            points_where.fail(f"each point needs 3 coordinates (x, y, z in metres), got {self.points}")
+            points_where.fail(f"each point needs 3 coordinates (x, y, z in metres), got {short_repr(self.points)}")
         if points.shape[0] < MIN_FEATURES:
             points_where.fail(f"IBVS on points needs at least {MIN_FEATURES} points, got {points.shape[0]}")
         if not np.all(np.isfinite(points)):
-            points_where.fail(f"coordinates must be finite, got {self.points}")
+            points_where.fail(f"coordinates must be finite, got {short_repr(self.points)}")
         if self.twist is not None:
             if len(self.twist) != 6 or not np.all(np.isfinite(self.twist)):
-                where.field("twist").fail(f"needs 6 finite numbers [vx, vy, vz, wx, wy, wz] (m/s, rad/s), got {self.twist}")
+                where.field("twist").fail(f"needs 6 finite numbers [vx, vy, vz, wx, wy, wz] (m/s, rad/s), got {short_repr(self.twist)}")
             if has_robot:
                 where.field("twist").fail("a moving target is supported with the free camera (no robot section)")
