@@ -1,0 +1,153 @@
+"""Compiled per-sample numerics (a C++ extension), drop-in for the pure-Python ones.
+
+The kernels compute exactly what the Python path computes (tests/test_kernels.py holds them
+to 1e-12 of it), for float inputs only: AutoDiffXd, ``Linearize`` and the reference stay in
+Python.  Which path runs:
+
+* :func:`active` returns the extension module, or None for the pure-Python path.  Systems ask
+  once, when they are built, and keep the kernel objects they make from it.
+* The environment variable ``DRAKE_VS_KERNELS=python`` forces the Python path (set it before
+  the process starts); :func:`python_only` does so for the systems built inside a ``with``.
+* If the extension cannot be imported (not compiled, broken toolchain), the Python path is
+  used and one :class:`KernelsUnavailableWarning` line says why.
+
+Frames and units everywhere: pose vectors ``[qw, qx, qy, qz, px, py, pz]`` (quaternion of
+``R_AB``, ``p_AB`` in metres); camera twist ``[v; w]`` (m/s, rad/s) of the camera frame C
+expressed in C; features are normalized image coordinates interleaved ``x0, y0, x1, y1, ...``;
+depths Z in metres along C's optical axis.
+
+The extension's API (``drake_vs.kernels._native``, see :func:`active`):
+
+``PointProjector(p_OP, pixel_jacobian, principal_point, uv_centre, uv_inverse_half_size, min_depth, calibration_A=None, calibration_b=None)``
+    ``.project(pose_WC, pose_WO) -> (features (2N,), depths (N,), visible (N,))``: PointCamera's
+    cache value.  Build it with :func:`point_projector`.
+``IbvsLaw(num_points, gain, depth_mode, pseudo_inverse, damping, max_linear_speed, max_angular_speed, constant_depth)``
+    ``law(s, Z, s_star, Z_star, feature_valid=None) -> (twist (6,), condition)``: IbvsController's
+    ``law_on`` including the valid mask (``feature_valid > 0.5`` and a finite depth; fewer than 3
+    usable points give a zero twist and an infinite condition).
+    ``.feature_error(s, s_star, Z, feature_valid=None)``: ``s - s*`` with unusable rows zeroed.
+    Build it with :func:`ibvs_law`.
+``StopCheck(num_points, tolerance, max_depth, local_minimum_factor2, check_local_minimum, stop_on_loss, singular_condition)``
+    ``.check(s, s_star, Z, visible, twist, condition) -> (code, error2, twist2, depth_max, deepest, visible_count)``:
+    the visual conditions of ``StopMonitor._judge`` (codes in :data:`STOP_CODES`).
+``held_pose_at(held (8,), twist (6,), t) -> pose (7,)``
+    FreeCamera's exact hold: the pose at time t (s) of a camera at ``held[:7]`` at ``held[7]``.
+``se3_exp_increment(twist, dt) -> (q (4,), p (3,))``, ``compose_pose_with_increment(pose_WA, q_AB, p_AB)``
+    the pieces of the hold (half-angle form, series for the cancelling coefficient).
+``interaction_matrix(s, Z) -> (2N, 6)``, ``pseudo_inverse_apply(L, e, damped, damping) -> (x, condition)``,
+``saturate_twist(twist, max_linear_speed, max_angular_speed)`` (a bound <= 0: none),
+``relative_rotation_and_position(pose_WA, pose_WB) -> (R_AB, p_AB)``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import warnings
+
+import numpy as np
+
+#: Environment variable choosing the path: ``python`` forces the pure-Python numerics.
+ENV_VAR = "DRAKE_VS_KERNELS"
+
+#: StopCheck codes and what they mean (the verdict the monitor gives).
+STOP_CODES = {
+    0: "continue",
+    1: "diverged: non-finite feature, depth or twist",
+    2: "features lost",
+    3: "diverged: camera retreat (depth beyond max_depth)",
+    4: "converged",
+    5: "local minimum",
+    6: "singular interaction matrix",
+}
+
+
+class KernelsUnavailableWarning(RuntimeWarning):
+    """The compiled kernels could not be imported; the pure-Python numerics run instead."""
+
+
+def _load():
+    if os.environ.get(ENV_VAR, "").strip().lower() == "python":
+        return None
+    try:
+        from drake_vs.kernels import _native
+    except ImportError as error:
+        # warn_explicit with no source file: the warning prints as one line.
+        warnings.warn_explicit(
+            f"drake_vs: compiled kernels unavailable ({error}); using the pure-Python numerics "
+            f"(reinstall with a C++17 compiler, or set {ENV_VAR}=python to silence this)",
+            KernelsUnavailableWarning, filename="drake_vs.kernels", lineno=0)
+        return None
+    return _native
+
+
+#: The extension module, or None (not built, failed to import, or disabled by the environment).
+native = _load()
+_forced_python = 0
+
+
+def active():
+    """The extension module when the compiled path is in use, else None (pure Python)."""
+    return None if _forced_python else native
+
+
+@contextlib.contextmanager
+def python_only():
+    """Within the ``with``, :func:`active` returns None: systems built there use Python."""
+    global _forced_python
+    _forced_python += 1
+    try:
+        yield
+    finally:
+        _forced_python -= 1
+
+
+def point_projector(p_OP, intrinsics, min_depth: float, image_margin: float = 0.0, believed_intrinsics=None):
+    """A ``PointProjector`` with the constants PointCamera derives, computed the same way.
+
+    Args:
+        p_OP: (N, 3) target points in O (m).
+        intrinsics: the true :class:`drake_vs.intrinsics.CameraIntrinsics` (pixels and the
+            visibility box).
+        min_depth: smallest depth (m) counted in front of the camera.
+        image_margin: pixels kept clear at the image border for a point to count as visible.
+        believed_intrinsics: intrinsics the controller believes (a calibration error), or None.
+    """
+    module = active()
+    if module is None:
+        raise RuntimeError("drake_vs.kernels: the compiled kernels are not active")
+    K = intrinsics
+    K2_T = K.pixel_jacobian.T.copy()
+    principal_point = np.array([K.cx, K.cy])
+    low = -0.5 + image_margin
+    high = np.array([K.width - 0.5, K.height - 0.5]) - image_margin
+    A = b = None
+    if believed_intrinsics is not None:
+        Kb2_inv = np.linalg.inv(believed_intrinsics.pixel_jacobian)
+        A = Kb2_inv @ K2_T.T  # x_believed = A x_true + b
+        b = Kb2_inv @ (principal_point - np.array([believed_intrinsics.cx, believed_intrinsics.cy]))
+    return module.PointProjector(np.asarray(p_OP, dtype=float), K2_T.T.copy(), principal_point,
+                                 0.5 * (high + low), 2.0 / (high - low), float(min_depth), A, b)
+
+
+_DEPTH_MODES = {"current": 0, "desired": 1, "mean": 2, "constant": 3}
+_PSEUDO_INVERSES = {"plain": 0, "damped": 1}
+
+
+def ibvs_law(num_points: int, parameters):
+    """An ``IbvsLaw`` for IbvsController's parameters (any object with the attributes of
+    ``IbvsParameters``: gain, depth_mode, pseudo_inverse, damping, max_linear_speed,
+    max_angular_speed, constant_depth)."""
+    module = active()
+    if module is None:
+        raise RuntimeError("drake_vs.kernels: the compiled kernels are not active")
+    p = parameters
+    depth_mode = _DEPTH_MODES[getattr(p.depth_mode, "value", p.depth_mode)]
+    pseudo_inverse = _PSEUDO_INVERSES[getattr(p.pseudo_inverse, "value", p.pseudo_inverse)]
+    return module.IbvsLaw(int(num_points), float(p.gain), depth_mode, pseudo_inverse, float(p.damping),
+                          float(p.max_linear_speed or 0.0), float(p.max_angular_speed or 0.0),
+                          float(p.constant_depth or 0.0))
+
+
+__all__ = ["ENV_VAR", "STOP_CODES", "KernelsUnavailableWarning", "active", "ibvs_law", "native",
+           "point_projector", "python_only"]

@@ -1,0 +1,270 @@
+// Python bindings (pybind11) of the compiled per-sample numerics: drake_vs.kernels._native.
+// The numerics live in the headers beside this file; this file only checks shapes, allocates
+// the outputs and converts.  See drake_vs/kernels/__init__.py for the documented Python API.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <string>
+
+#include "dense.hpp"
+#include "ibvs.hpp"
+#include "pose.hpp"
+#include "projection.hpp"
+#include "stop_check.hpp"
+
+namespace py = pybind11;
+namespace k = drake_vs_kernels;
+
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+// The data of a 1-D (or any-shape, flattened) array of `size` doubles, or a ValueError naming it.
+const double* vector_data(const Array& a, py::ssize_t size, const char* name) {
+  if (a.size() != size) {
+    throw py::value_error(std::string(name) + ": expected " + std::to_string(size) + " values, got " +
+                          std::to_string(a.size()));
+  }
+  return a.data();
+}
+
+const double* matrix_data(const Array& a, py::ssize_t rows, py::ssize_t cols, const char* name) {
+  if (a.ndim() != 2 || a.shape(0) != rows || a.shape(1) != cols) {
+    std::string shape;
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
+    throw py::value_error(std::string(name) + ": expected shape (" + std::to_string(rows) + ", " +
+                          std::to_string(cols) + "), got (" + shape + ")");
+  }
+  return a.data();
+}
+
+py::array_t<double> new_vector(py::ssize_t n) { return py::array_t<double>(n); }
+
+// numpy.linalg.LinAlgError (a ValueError), what the Python path's LAPACK call raises on NaN.
+[[noreturn]] void raise_lin_alg_error(const std::string& message) {
+  py::object error = py::module_::import("numpy.linalg").attr("LinAlgError");
+  PyErr_SetString(error.ptr(), message.c_str());
+  throw py::error_already_set();
+}
+
+class PointProjector {
+ public:
+  PointProjector(const Array& p_OP, const Array& pixel_jacobian, const Array& principal_point,
+                 const Array& uv_centre, const Array& uv_inverse_half_size, double min_depth,
+                 std::optional<Array> calibration_A, std::optional<Array> calibration_b) {
+    if (p_OP.ndim() != 2 || p_OP.shape(1) != 3 || p_OP.shape(0) < 1)
+      throw py::value_error("PointProjector: p_OP must be an N x 3 array of points");
+    P_.p_OP.assign(p_OP.data(), p_OP.data() + p_OP.size());
+    const double* K2 = matrix_data(pixel_jacobian, 2, 2, "PointProjector: pixel_jacobian");
+    std::copy(K2, K2 + 4, P_.K2);
+    std::copy_n(vector_data(principal_point, 2, "PointProjector: principal_point"), 2, P_.principal_point);
+    std::copy_n(vector_data(uv_centre, 2, "PointProjector: uv_centre"), 2, P_.uv_centre);
+    std::copy_n(vector_data(uv_inverse_half_size, 2, "PointProjector: uv_inverse_half_size"), 2,
+                P_.uv_inverse_half_size);
+    P_.min_depth = min_depth;
+    P_.calibrated_error = calibration_A.has_value();
+    if (calibration_A.has_value() != calibration_b.has_value())
+      throw py::value_error("PointProjector: give both calibration_A and calibration_b, or neither");
+    if (P_.calibrated_error) {
+      std::copy_n(matrix_data(*calibration_A, 2, 2, "PointProjector: calibration_A"), 4, P_.A);
+      std::copy_n(vector_data(*calibration_b, 2, "PointProjector: calibration_b"), 2, P_.b);
+    }
+  }
+
+  py::tuple project(const Array& pose_WC, const Array& pose_WO) const {
+    const py::ssize_t n = num_points();
+    auto features = new_vector(2 * n), depths = new_vector(n), visible = new_vector(n);
+    k::project_points(P_, vector_data(pose_WC, 7, "project: pose_WC"), vector_data(pose_WO, 7, "project: pose_WO"),
+                      features.mutable_data(), depths.mutable_data(), visible.mutable_data());
+    return py::make_tuple(features, depths, visible);
+  }
+
+  py::ssize_t num_points() const { return static_cast<py::ssize_t>(P_.p_OP.size() / 3); }
+
+ private:
+  k::ProjectionParameters P_;
+};
+
+class IbvsLaw {
+ public:
+  IbvsLaw(int num_points, double gain, int depth_mode, int pseudo_inverse, double damping,
+          double max_linear_speed, double max_angular_speed, double constant_depth)
+      : n_(num_points) {
+    if (num_points < k::kMinFeatures) throw py::value_error("IbvsLaw: needs at least 3 points");
+    if (depth_mode < 0 || depth_mode > 3) throw py::value_error("IbvsLaw: depth_mode must be 0..3");
+    if (pseudo_inverse < 0 || pseudo_inverse > 1) throw py::value_error("IbvsLaw: pseudo_inverse must be 0 or 1");
+    p_ = {gain, static_cast<k::DepthMode>(depth_mode), static_cast<k::PseudoInverseKind>(pseudo_inverse),
+          damping, max_linear_speed, max_angular_speed, constant_depth};
+  }
+
+  py::tuple call(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star,
+                 std::optional<Array> feature_valid) const {
+    auto twist = new_vector(6);
+    const double* valid = feature_valid ? vector_data(*feature_valid, n_, "IbvsLaw: feature_valid") : nullptr;
+    const double condition = guarded([&] {
+      return k::ibvs_law(n_, vector_data(s, 2 * n_, "IbvsLaw: s"), vector_data(Z, n_, "IbvsLaw: Z"),
+                         vector_data(s_star, 2 * n_, "IbvsLaw: s_star"), vector_data(Z_star, n_, "IbvsLaw: Z_star"),
+                         valid, p_, twist.mutable_data());
+    });
+    return py::make_tuple(twist, condition);
+  }
+
+  // s - s* with the rows of unusable features (feature_valid <= 0.5 or depth not finite) zeroed.
+  py::array_t<double> feature_error(const Array& s, const Array& s_star, const Array& Z,
+                                    std::optional<Array> feature_valid) const {
+    auto e = new_vector(2 * n_);
+    double* out = e.mutable_data();
+    const double* a = vector_data(s, 2 * n_, "feature_error: s");
+    const double* b = vector_data(s_star, 2 * n_, "feature_error: s_star");
+    const double* z = vector_data(Z, n_, "feature_error: Z");
+    const double* v = feature_valid ? vector_data(*feature_valid, n_, "feature_error: feature_valid") : nullptr;
+    for (int i = 0; i < n_; ++i) {
+      const bool usable = v == nullptr || (v[i] > 0.5 && std::isfinite(z[i]));
+      out[2 * i] = usable ? a[2 * i] - b[2 * i] : 0.0;
+      out[2 * i + 1] = usable ? a[2 * i + 1] - b[2 * i + 1] : 0.0;
+    }
+    return e;
+  }
+
+  int num_points() const { return n_; }
+
+  template <typename F>
+  static double guarded(F f) {
+    try {
+      return f();
+    } catch (const k::NonFiniteMatrixError&) {
+      raise_lin_alg_error("IbvsLaw: the interaction matrix has a NaN or infinite entry "
+                          "(a depth of 0 or a non-finite feature or depth)");
+    }
+  }
+
+ private:
+  int n_;
+  k::IbvsLawParameters p_;
+};
+
+py::array_t<double> interaction_matrix(const Array& s, const Array& Z) {
+  const py::ssize_t n = Z.size();
+  const double* sd = vector_data(s, 2 * n, "interaction_matrix: s");
+  py::array_t<double> L({2 * n, py::ssize_t(6)});
+  double* out = L.mutable_data();
+  for (py::ssize_t k = 0; k < 12 * n; ++k) out[k] = 0.0;
+  for (py::ssize_t i = 0; i < n; ++i) k::add_point_rows(sd[2 * i], sd[2 * i + 1], Z.data()[i], 1.0, out + 12 * i);
+  return L;
+}
+
+py::tuple pseudo_inverse_apply(const Array& L, const Array& e, bool damped, double damping) {
+  if (L.ndim() != 2) throw py::value_error("pseudo_inverse_apply: L must be a 2-D array");
+  const int m = static_cast<int>(L.shape(0)), n = static_cast<int>(L.shape(1));
+  const double* ed = vector_data(e, m, "pseudo_inverse_apply: e");
+  auto x = new_vector(n);
+  k::PseudoInverseResult r;
+  try {
+    r = k::pseudo_inverse_apply(L.data(), m, n, ed, damped ? k::PseudoInverseKind::kDamped : k::PseudoInverseKind::kPlain,
+                                damping, x.mutable_data());
+  } catch (const k::NonFiniteMatrixError&) {
+    raise_lin_alg_error("pseudo_inverse_apply: L has a NaN or infinite entry");
+  }
+  return py::make_tuple(x, r.condition);
+}
+
+py::tuple se3_exp_increment(const Array& twist, double dt) {
+  auto q = new_vector(4), p = new_vector(3);
+  k::se3_exp_increment(vector_data(twist, 6, "se3_exp_increment: twist"), dt, q.mutable_data(), p.mutable_data());
+  return py::make_tuple(q, p);
+}
+
+py::array_t<double> compose_pose_with_increment(const Array& pose_WA, const Array& q_AB, const Array& p_AB) {
+  auto out = new_vector(7);
+  k::compose_pose_with_increment(vector_data(pose_WA, 7, "compose_pose_with_increment: pose_WA"),
+                                 vector_data(q_AB, 4, "compose_pose_with_increment: q_AB"),
+                                 vector_data(p_AB, 3, "compose_pose_with_increment: p_AB"), out.mutable_data());
+  return out;
+}
+
+py::array_t<double> held_pose_at(const Array& held, const Array& twist, double t) {
+  auto out = new_vector(7);
+  k::held_pose_at(vector_data(held, 8, "held_pose_at: held"), vector_data(twist, 6, "held_pose_at: twist"), t,
+                  out.mutable_data());
+  return out;
+}
+
+py::array_t<double> saturate_twist(const Array& twist, double max_linear, double max_angular) {
+  auto out = new_vector(6);
+  std::copy_n(vector_data(twist, 6, "saturate_twist: twist"), 6, out.mutable_data());
+  k::saturate_twist(out.mutable_data(), max_linear, max_angular);
+  return out;
+}
+
+py::tuple relative_rotation_and_position(const Array& pose_WA, const Array& pose_WB) {
+  py::array_t<double> R({3, 3});
+  auto p = new_vector(3);
+  k::relative_rotation_and_position(vector_data(pose_WA, 7, "relative_rotation_and_position: pose_WA"),
+                                    vector_data(pose_WB, 7, "relative_rotation_and_position: pose_WB"),
+                                    R.mutable_data(), p.mutable_data());
+  return py::make_tuple(R, p);
+}
+
+class StopCheck {
+ public:
+  StopCheck(int num_points, double tolerance, double max_depth, double local_minimum_factor2,
+            bool check_local_minimum, bool stop_on_loss, double singular_condition)
+      : n_(num_points),
+        p_{tolerance, max_depth, local_minimum_factor2, check_local_minimum, stop_on_loss, singular_condition} {}
+
+  py::tuple check(const Array& s, const Array& s_star, const Array& Z, const Array& visible, const Array& twist,
+                  double condition) const {
+    const k::StopCheckResult r = k::stop_check(
+        n_, vector_data(s, 2 * n_, "StopCheck: s"), vector_data(s_star, 2 * n_, "StopCheck: s_star"),
+        vector_data(Z, n_, "StopCheck: Z"), vector_data(visible, n_, "StopCheck: visible"),
+        vector_data(twist, 6, "StopCheck: twist"), condition, p_);
+    return py::make_tuple(r.code, r.error2, r.twist2, r.depth_max, r.deepest, r.visible_count);
+  }
+
+ private:
+  int n_;
+  k::StopCheckParameters p_;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(_native, m) {
+  m.doc() = "Compiled per-sample numerics of drake_vs (see drake_vs.kernels).";
+  py::class_<PointProjector>(m, "PointProjector")
+      .def(py::init<const Array&, const Array&, const Array&, const Array&, const Array&, double,
+                    std::optional<Array>, std::optional<Array>>(),
+           py::arg("p_OP"), py::arg("pixel_jacobian"), py::arg("principal_point"), py::arg("uv_centre"),
+           py::arg("uv_inverse_half_size"), py::arg("min_depth"), py::arg("calibration_A") = py::none(),
+           py::arg("calibration_b") = py::none())
+      .def("project", &PointProjector::project, py::arg("pose_WC"), py::arg("pose_WO"))
+      .def_property_readonly("num_points", &PointProjector::num_points);
+  py::class_<IbvsLaw>(m, "IbvsLaw")
+      .def(py::init<int, double, int, int, double, double, double, double>(), py::arg("num_points"),
+           py::arg("gain"), py::arg("depth_mode"), py::arg("pseudo_inverse"), py::arg("damping"),
+           py::arg("max_linear_speed"), py::arg("max_angular_speed"), py::arg("constant_depth"))
+      .def("__call__", &IbvsLaw::call, py::arg("s"), py::arg("Z"), py::arg("s_star"), py::arg("Z_star"),
+           py::arg("feature_valid") = py::none())
+      .def("feature_error", &IbvsLaw::feature_error, py::arg("s"), py::arg("s_star"), py::arg("Z"),
+           py::arg("feature_valid") = py::none())
+      .def_property_readonly("num_points", &IbvsLaw::num_points);
+  py::class_<StopCheck>(m, "StopCheck")
+      .def(py::init<int, double, double, double, bool, bool, double>(), py::arg("num_points"),
+           py::arg("tolerance"), py::arg("max_depth"), py::arg("local_minimum_factor2"),
+           py::arg("check_local_minimum"), py::arg("stop_on_loss"), py::arg("singular_condition"))
+      .def("check", &StopCheck::check, py::arg("s"), py::arg("s_star"), py::arg("Z"), py::arg("visible"),
+           py::arg("twist"), py::arg("condition"));
+  m.def("last_jacobi_sweeps", [] { return k::last_sweep_count(); },
+        "Sweeps of the last one-sided Jacobi SVD in this thread (diagnostics).");
+  m.def("interaction_matrix", &interaction_matrix, py::arg("s"), py::arg("Z"));
+  m.def("pseudo_inverse_apply", &pseudo_inverse_apply, py::arg("L"), py::arg("e"), py::arg("damped"),
+        py::arg("damping"));
+  m.def("saturate_twist", &saturate_twist, py::arg("twist"), py::arg("max_linear_speed"),
+        py::arg("max_angular_speed"));
+  m.def("se3_exp_increment", &se3_exp_increment, py::arg("twist"), py::arg("dt"));
+  m.def("compose_pose_with_increment", &compose_pose_with_increment, py::arg("pose_WA"), py::arg("q_AB"),
+        py::arg("p_AB"));
+  m.def("held_pose_at", &held_pose_at, py::arg("held"), py::arg("twist"), py::arg("t"));
+  m.def("relative_rotation_and_position", &relative_rotation_and_position, py::arg("pose_WA"),
+        py::arg("pose_WB"));
+}

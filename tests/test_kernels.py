@@ -1,0 +1,430 @@
+"""The compiled kernels (drake_vs.kernels) against the pure-Python numerics they replace.
+
+Each kernel is compared on many random inputs, and on the edge cases (rank loss, points outside
+the image or behind the camera, lost features), with the Python path: the systems built under
+``kernels.python_only()``, or the functions of drake_vs.control_law / interaction / se3.  The
+SE(3) hold is also checked against scipy's matrix exponential, and the stop check against a
+direct formulation of the monitor's rules.
+"""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+
+from conftest import expm_twist, random_rotation
+from drake_vs import kernels
+from drake_vs.control_law import DepthMode, PseudoInverse, ibvs_twist, pseudo_inverse_apply, saturate_twist
+from drake_vs.intrinsics import CameraIntrinsics
+from drake_vs.interaction import interaction_matrix_from_features
+from drake_vs.se3 import (
+    compose_pose_with_increment,
+    pose_vector_from_rigid_transform,
+    relative_rotation_and_position,
+    se3_exp_pose_increment,
+)
+from drake_vs.systems import FreeCamera, IbvsController, PointCamera
+from drake_vs.systems.ibvs_controller import IbvsParameters
+
+native = kernels.native
+pytestmark = pytest.mark.skipif(native is None, reason="compiled kernels not built or disabled")
+
+K = CameraIntrinsics(fx=800.0, fy=780.0, cx=319.5, cy=239.5, width=640, height=480, skew=1.0)
+K_BELIEVED = CameraIntrinsics(fx=760.0, fy=800.0, cx=330.0, cy=231.0, width=640, height=480, skew=0.0)
+
+
+def random_pose_vector(rng, scale_norm=True):
+    """A random pose vector: either quaternion sign, and a non-unit norm (integrator drift)."""
+    X = RigidTransform(RotationMatrix(random_rotation(rng)), rng.normal(size=3))
+    pose = pose_vector_from_rigid_transform(X)
+    pose[:4] *= rng.choice([-1.0, 1.0]) * (rng.uniform(0.9, 1.1) if scale_norm else 1.0)
+    return pose
+
+
+def camera_looking_at_target(rng, distance):
+    """(pose_WC, pose_WO): the camera `distance` m from O, its optical axis near O."""
+    X_WO = RigidTransform(RotationMatrix(random_rotation(rng)), rng.normal(size=3))
+    R_OC = RotationMatrix(random_rotation(rng))
+    X_OC = RigidTransform(R_OC, R_OC.matrix() @ np.array([*rng.normal(scale=0.1, size=2), -distance]))
+    return pose_vector_from_rigid_transform(X_WO @ X_OC), pose_vector_from_rigid_transform(X_WO)
+
+
+def rel(a, b):
+    return np.max(np.abs(np.asarray(a) - np.asarray(b))) / max(1.0, np.max(np.abs(b)))
+
+
+def svd_tolerance(condition):
+    """How far two backward-stable SVD solutions may differ: about eps * cond; 1e-12 up to
+    cond = 1000 (an IBVS interaction matrix is usually conditioned 10-100)."""
+    return 1e-15 * max(condition, 1e3)
+
+
+# ------------------------------------------------------------------ projection (PointCamera)
+
+
+def python_point_camera(p_OP, **kwargs):
+    with kernels.python_only():
+        camera = PointCamera(p_OP, K, **kwargs)
+    return camera, camera.CreateDefaultContext()
+
+
+def python_projection(camera, context, pose_WC, pose_WO):
+    camera.camera_pose_input.FixValue(context, pose_WC)
+    camera.target_pose_input.FixValue(context, pose_WO)
+    return (camera.features_output.Eval(context), camera.depths_output.Eval(context),
+            camera.visible_output.Eval(context))
+
+
+@pytest.mark.parametrize("believed, margin", [(None, 0.0), (K_BELIEVED, 12.0)])
+def test_projection_agrees_with_point_camera(rng, believed, margin):
+    p_OP = rng.uniform(-0.3, 0.3, (6, 3))
+    camera, context = python_point_camera(p_OP, image_margin=margin, believed_intrinsics=believed)
+    projector = kernels.point_projector(p_OP, K, camera.min_depth, margin, believed)
+    seen = {0.0: 0, 1.0: 0}
+    for trial in range(300):
+        # Near (points behind or outside the image) and far (all inside) views.
+        pose_WC, pose_WO = camera_looking_at_target(rng, rng.choice([0.2, 0.5, 1.0, 3.0]))
+        expected = python_projection(camera, context, pose_WC, pose_WO)
+        got = projector.project(pose_WC, pose_WO)
+        for e, g in zip(expected, got):
+            assert rel(g, e) < 1e-12, (trial, g, e)
+        for v in expected[2]:
+            seen[v] += 1
+    assert seen[0.0] > 50 and seen[1.0] > 50  # both visibility outcomes were exercised
+
+
+def test_projection_edge_cases_behind_outside_and_at_min_depth():
+    # Camera at the world origin looking along +z, target frame = world (as test_point_camera).
+    min_depth = 1e-6
+    p_OP = np.array([[0.0, 0.0, 1.0], [0.5, 0.0, 1.0], [0.0, 0.0, -1.0], [0.39, 0.3, 1.0],
+                     [0.1, 0.1, min_depth], [0.0, 0.0, 0.0], [-0.4, -0.31, 1.0]])
+    camera, context = python_point_camera(p_OP)
+    projector = kernels.point_projector(p_OP, K, min_depth)
+    identity = np.array([1.0, 0, 0, 0, 0, 0, 0])
+    expected = python_projection(camera, context, identity, identity)
+    got = projector.project(identity, identity)
+    np.testing.assert_array_equal(got[2], [1, 0, 0, 1, 0, 0, 0])
+    for e, g in zip(expected, got):
+        np.testing.assert_allclose(g, e, rtol=1e-12, atol=0)
+    assert got[1][2] == -1.0  # the true depth, not the clamped one
+
+
+def test_projection_rejects_bad_shapes():
+    with pytest.raises(ValueError, match="p_OP must be an N x 3"):
+        native.PointProjector(np.zeros((4, 2)), np.eye(2), np.zeros(2), np.zeros(2), np.ones(2), 1e-6)
+    projector = kernels.point_projector(np.zeros((4, 3)), K, 1e-6)
+    with pytest.raises(ValueError, match="pose_WC: expected 7 values, got 6"):
+        projector.project(np.zeros(6), np.zeros(7))
+
+
+# ------------------------------------------------------------------ interaction matrix, pseudo-inverse
+
+
+def test_interaction_matrix_agrees(rng):
+    for _ in range(500):
+        n = rng.integers(1, 12)
+        s, Z = rng.normal(scale=0.5, size=2 * n), rng.uniform(0.1, 5.0, n)
+        np.testing.assert_allclose(native.interaction_matrix(s, Z), interaction_matrix_from_features(s, Z),
+                                   rtol=1e-15, atol=0)
+
+
+def pinv_pair(L, e, kind, damping):
+    x_py, c_py = pseudo_inverse_apply(L, e, kind, damping)
+    x_c, c_c = native.pseudo_inverse_apply(L, e, kind == PseudoInverse.DAMPED, damping)
+    return x_py, c_py, x_c, c_c
+
+
+@pytest.mark.parametrize("kind", list(PseudoInverse))
+def test_pseudo_inverse_agrees_on_random_matrices(rng, kind):
+    for _ in range(1000):
+        m = int(rng.integers(6, 40))
+        L = rng.normal(size=(m, 6)) * np.exp(rng.uniform(-2, 2, size=6))  # unequal column scales
+        e = rng.normal(size=m)
+        x_py, c_py, x_c, c_c = pinv_pair(L, e, kind, rng.uniform(0.0, 0.5))
+        # Two backward-stable SVDs agree to about eps * cond.
+        assert rel(x_c, x_py) < svd_tolerance(c_py), (c_py, x_c, x_py)
+        assert abs(c_c - c_py) < svd_tolerance(c_py) * c_py
+
+
+def test_pseudo_inverse_rank_loss(rng):
+    for rank in (1, 3, 5):
+        for _ in range(50):
+            L = rng.normal(size=(8, rank)) @ rng.normal(size=(rank, 6))
+            e = rng.normal(size=8)
+            x_py, c_py, x_c, c_c = pinv_pair(L, e, PseudoInverse.PLAIN, 0.0)
+            assert rel(x_c, x_py) < 1e-12  # both drop the null directions
+            assert c_py > 1e12 and c_c > 1e12  # numerically singular in both
+    L = rng.normal(size=(8, 6))
+    L[:, 4] = 0.0  # exactly rank-deficient: sigma_min is exactly 0 in both
+    x_py, c_py, x_c, c_c = pinv_pair(L, rng.normal(size=8), PseudoInverse.PLAIN, 0.0)
+    assert c_py == c_c == np.inf and rel(x_c, x_py) < 1e-12 and x_c[4] == 0.0
+    x, c = native.pseudo_inverse_apply(np.zeros((8, 6)), np.ones(8), False, 0.0)
+    assert c == np.inf and not x.any()
+
+
+def test_pseudo_inverse_wide_and_non_finite(rng):
+    for _ in range(200):
+        L, e = rng.normal(size=(4, 6)), rng.normal(size=4)
+        x_py, c_py, x_c, c_c = pinv_pair(L, e, PseudoInverse.PLAIN, 0.0)
+        assert rel(x_c, x_py) < svd_tolerance(c_py) and abs(c_c - c_py) < svd_tolerance(c_py) * c_py
+    L = rng.normal(size=(8, 6))
+    for bad in (np.nan, np.inf):
+        L[2, 3] = bad
+        with pytest.raises(np.linalg.LinAlgError, match="NaN or infinite"):
+            native.pseudo_inverse_apply(L, np.ones(8), False, 0.0)
+
+
+def test_saturation_agrees(rng):
+    for _ in range(300):
+        twist = rng.normal(size=6) * rng.uniform(0.01, 3.0)
+        lin, ang = rng.choice([None, 0.05, 0.5, 5.0]), rng.choice([None, 0.05, 0.5, 5.0])
+        expected = saturate_twist(twist, lin, ang)
+        np.testing.assert_allclose(native.saturate_twist(twist, lin or 0.0, ang or 0.0), expected, rtol=1e-15)
+
+
+# ------------------------------------------------------------------ the IBVS law (IbvsController)
+
+
+def random_measurement(rng, n):
+    s_star = rng.normal(scale=0.2, size=2 * n)
+    Z_star = rng.uniform(0.5, 1.5, n)
+    s = s_star + rng.normal(scale=0.05, size=2 * n)
+    Z = Z_star * rng.uniform(0.8, 1.25, n)
+    return s, Z, s_star, Z_star
+
+
+PARAMETER_CASES = [
+    IbvsParameters(gain=0.5),
+    IbvsParameters(gain=0.7, depth_mode=DepthMode.DESIRED),
+    IbvsParameters(gain=0.3, depth_mode=DepthMode.MEAN, max_linear_speed=0.02, max_angular_speed=0.05),
+    IbvsParameters(gain=1.0, depth_mode=DepthMode.CONSTANT, constant_depth=0.8),
+    IbvsParameters(gain=0.5, pseudo_inverse=PseudoInverse.DAMPED, damping=0.05, max_angular_speed=0.1),
+]
+
+
+@pytest.mark.parametrize("parameters", PARAMETER_CASES, ids=lambda p: f"{p.depth_mode.value}-{p.pseudo_inverse.value}")
+def test_ibvs_law_agrees_with_controller(rng, parameters):
+    n = 5
+    with kernels.python_only():
+        controller = IbvsController(n, parameters)
+    law = kernels.ibvs_law(n, parameters)
+    for trial in range(300):
+        s, Z, s_star, Z_star = random_measurement(rng, n)
+        valid = None
+        if trial % 3 == 1:  # some features lost, some depths missing
+            valid_flags = (rng.random(n) > 0.3).astype(float)
+            Z = np.where(rng.random(n) > 0.8, np.nan, Z)
+            mask = (valid_flags > 0.5) & np.isfinite(Z)
+            valid = None if mask.all() else mask
+        twist_py, c_py = controller.law_on(s, Z, s_star, Z_star, valid)
+        twist_c, c_c = law(s, Z, s_star, Z_star, valid_flags if trial % 3 == 1 else None)
+        if valid is not None and valid.sum() < 3:
+            assert c_c == c_py == np.inf and not twist_c.any()
+            continue
+        assert rel(twist_c, twist_py) < svd_tolerance(c_py), (trial, c_py, twist_c, twist_py)
+        assert abs(c_c - c_py) < svd_tolerance(c_py) * c_py  # sigma_min: normwise accurate in LAPACK
+
+
+def test_ibvs_law_matches_the_functional_form_with_all_features(rng):
+    p = PARAMETER_CASES[0]
+    law = kernels.ibvs_law(4, p)
+    for _ in range(300):
+        s, Z, s_star, Z_star = random_measurement(rng, 4)
+        twist_py, c_py = ibvs_twist(s, Z, s_star, Z_star, p.gain)
+        twist_c, c_c = law(s, Z, s_star, Z_star)
+        assert rel(twist_c, twist_py) < svd_tolerance(c_py) and abs(c_c - c_py) < svd_tolerance(c_py) * c_py
+
+
+def test_feature_error_agrees_with_controller_output(rng):
+    n = 4
+    with kernels.python_only():
+        controller = IbvsController(n, IbvsParameters(gain=0.5))
+    context = controller.CreateDefaultContext()
+    law = kernels.ibvs_law(n, controller.parameters)
+    for _ in range(50):
+        s, Z, s_star, Z_star = random_measurement(rng, n)
+        Z[rng.integers(n)] = np.nan
+        valid = (rng.random(n) > 0.3).astype(float)
+        for port, value in ((controller.features_input, s), (controller.depths_input, Z),
+                            (controller.desired_features_input, s_star), (controller.desired_depths_input, Z_star),
+                            (controller.feature_valid_input, valid)):
+            port.FixValue(context, value)
+        np.testing.assert_array_equal(law.feature_error(s, s_star, Z, valid),
+                                      controller.feature_error_output.Eval(context))
+
+
+def test_ibvs_law_rejects_bad_sizes():
+    law = kernels.ibvs_law(4, PARAMETER_CASES[0])
+    with pytest.raises(ValueError, match="IbvsLaw: Z: expected 4 values, got 3"):
+        law(np.zeros(8), np.ones(3), np.zeros(8), np.ones(4))
+    with pytest.raises(ValueError, match="at least 3 points"):
+        native.IbvsLaw(2, 0.5, 0, 0, 0.0, 0.0, 0.0, 0.0)
+
+
+# ------------------------------------------------------------------ SE(3) hold (FreeCamera)
+
+
+@pytest.mark.parametrize("angle", np.logspace(-8, 0, 33))
+def test_se3_exp_matches_expm(rng, angle):
+    for _ in range(20):
+        axis = rng.normal(size=3)
+        w = angle * axis / np.linalg.norm(axis)
+        twist = np.concatenate([rng.normal(size=3), w])
+        q, p = native.se3_exp_increment(twist, 1.0)
+        T = expm_twist(twist, 1.0)
+        np.testing.assert_allclose(p, T[:3, 3], rtol=0, atol=1e-15 * np.linalg.norm(T[:3, 3]))
+        np.testing.assert_allclose(q_to_rotation(q), T[:3, :3], rtol=0, atol=1e-15)
+        assert abs(np.linalg.norm(q) - 1.0) < 1e-15
+
+
+def q_to_rotation(q):
+    """Rotation matrix of a unit quaternion [w, x, y, z] (the textbook formula)."""
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+@pytest.mark.parametrize("angle", [1.5, 2.0, 2.5, 3.0, 6.0])
+def test_se3_exp_matches_expm_at_large_angles(rng, angle):
+    for _ in range(20):
+        axis = rng.normal(size=3)
+        twist = np.concatenate([rng.normal(size=3), angle * axis / np.linalg.norm(axis)])
+        q, p = native.se3_exp_increment(twist, 1.0)
+        T = expm_twist(twist, 1.0)
+        np.testing.assert_allclose(p, T[:3, 3], rtol=0, atol=1e-14 * np.linalg.norm(T[:3, 3]))
+        np.testing.assert_allclose(q_to_rotation(q), T[:3, :3], rtol=0, atol=1e-14)
+
+
+def test_se3_exp_agrees_with_python(rng):
+    # Rotation angles w dt of 0 (a pure translation), ~1e-10 (the series of both) and 0.01-0.5.
+    # Not 1e-6..1e-3: there the Python closed form (1 - cos a) / a^2 loses digits (eps / a^2
+    # relative); the kernel's half-angle form does not (the expm test above covers that range).
+    for scale in (0.0, 1e-8, 0.3, 2.0, 5.0):
+        for _ in range(100):
+            twist, dt = rng.normal(size=6) * scale, rng.uniform(0.01, 0.1)
+            twist[:3] = rng.normal(size=3)
+            q_py, p_py = se3_exp_pose_increment(twist, dt)
+            q_c, p_c = native.se3_exp_increment(twist, dt)
+            assert rel(q_c, q_py) < 1e-14 and rel(p_c, p_py) < 1e-12
+
+
+def test_compose_and_relative_pose_agree(rng):
+    for _ in range(300):
+        pose_A, pose_B = random_pose_vector(rng), random_pose_vector(rng)
+        q, p = random_pose_vector(rng, scale_norm=False)[:4], rng.normal(size=3)
+        q /= np.linalg.norm(q)
+        assert rel(native.compose_pose_with_increment(pose_A, q, p), compose_pose_with_increment(pose_A, q, p)) < 1e-14
+        R_c, p_c = native.relative_rotation_and_position(pose_A, pose_B)
+        R_py, p_py = relative_rotation_and_position(pose_A, pose_B)
+        assert rel(R_c, R_py) < 1e-14 and rel(p_c, p_py) < 1e-14
+
+
+def test_held_pose_agrees_with_free_camera(rng):
+    period = 0.04
+    with kernels.python_only():
+        camera = FreeCamera(random_pose_vector(rng, scale_norm=False), hold_period=period)
+    context = camera.CreateDefaultContext()
+    for trial in range(200):
+        t_k = rng.uniform(0, 10)
+        held = np.concatenate([random_pose_vector(rng), [t_k]])
+        twist = rng.normal(size=6) * rng.choice([1e-9, 0.1, 1.0, 10.0])
+        t = t_k + (0.0 if trial % 10 == 0 else rng.uniform(0, period))
+        context.SetTime(t)
+        context.SetDiscreteState(0, held)
+        camera.camera_twist_input.FixValue(context, twist)
+        expected = camera.camera_pose_output.Eval(context)
+        got = native.held_pose_at(held, twist, t)
+        if t == t_k:
+            np.testing.assert_array_equal(got, held[:7])  # unchanged, as FreeCamera returns it
+        assert rel(got, expected) < 1e-12, (trial, got, expected)
+
+
+# ------------------------------------------------------------------ stop check (StopMonitor._judge)
+
+
+def reference_stop_code(s, s_star, Z, visible, twist, condition, tol, max_depth, factor2, ibvs, stop_on_loss):
+    """The monitor's rules, written directly (the order decides which verdict wins)."""
+    e = s - s_star
+    finite_Z = Z[np.isfinite(Z)]
+    if not (np.all(np.isfinite(e)) and np.all(np.isfinite(twist)) and not np.any(np.isinf(Z))):
+        return 1
+    v = np.where(np.isfinite(Z), visible, 0.0) if ibvs else visible
+    if v.min() < 0.5:
+        if stop_on_loss or v.sum() < 3:
+            return 2
+        e = e * np.repeat(v, 2)
+    if finite_Z.size and finite_Z.max() > max_depth:
+        return 3
+    if np.linalg.norm(e) < tol:
+        return 4
+    if ibvs and twist @ twist < factor2 * (e @ e):
+        return 5
+    return 6 if not condition < 1e8 else 0
+
+
+def test_stop_check_agrees_with_the_monitor_rules(rng):
+    n = 4
+    seen = set()
+    for trial in range(3000):
+        s_star = rng.normal(scale=0.2, size=2 * n)
+        s = s_star + rng.normal(size=2 * n) * rng.choice([1e-8, 1e-5, 1e-2])
+        Z = rng.uniform(0.5, 2.0, n)
+        visible = (rng.random(n) > 0.1).astype(float)
+        twist = rng.normal(size=6) * rng.choice([1e-12, 1e-3, 0.1])
+        condition = rng.choice([10.0, 1e9, np.inf])
+        if trial % 17 == 0:
+            Z[rng.integers(n)] = rng.choice([np.nan, np.inf, 10.0])
+        if trial % 29 == 0:
+            s[rng.integers(2 * n)] = np.nan
+        tol, max_depth, factor2 = 1e-6, 5.0, (1e-4 * 0.5) ** 2
+        ibvs, stop_on_loss = bool(trial % 2), bool(trial % 3 == 0)
+        check = native.StopCheck(n, tol, max_depth, factor2, ibvs, stop_on_loss, 1e8)
+        code = check.check(s, s_star, Z, visible, twist, condition)[0]
+        assert code == reference_stop_code(s, s_star, Z, visible, twist, condition, tol, max_depth, factor2,
+                                           ibvs, stop_on_loss), trial
+        seen.add(code)
+    assert seen == set(range(7))
+
+
+# ------------------------------------------------------------------ the fallback
+
+
+def run_python(code, env_extra):
+    env = {**os.environ, **env_extra}
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+
+
+def test_environment_variable_forces_python():
+    out = run_python("from drake_vs import kernels; print(kernels.active() is None)", {kernels.ENV_VAR: "python"})
+    assert out.stdout.strip() == "True" and out.stderr == ""
+
+
+def test_missing_extension_falls_back_with_one_warning_line():
+    code = (
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'drake_vs.kernels._native': raise ImportError('simulated: no compiler')\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "from drake_vs import kernels\n"
+        "print(kernels.active() is None)\n"
+    )
+    out = run_python(code, {kernels.ENV_VAR: ""})
+    assert out.stdout.strip() == "True"
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "compiled kernels unavailable (simulated: no compiler)" in lines[0]
+
+
+def test_python_only_context():
+    assert kernels.active() is native
+    with kernels.python_only():
+        assert kernels.active() is None
+        with pytest.raises(RuntimeError, match="not active"):
+            kernels.ibvs_law(4, PARAMETER_CASES[0])
+    assert kernels.active() is native
