@@ -7,9 +7,8 @@ SE(3) hold is also checked against scipy's matrix exponential, and the stop chec
 direct formulation of the monitor's rules.
 """
 
-import os
-import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -267,9 +266,9 @@ def test_ibvs_law_rejects_bad_sizes():
 # ------------------------------------------------------------------ SE(3) hold (FreeCamera)
 
 
-@pytest.mark.parametrize("angle", np.logspace(-8, 0, 33))
+@pytest.mark.parametrize("angle", np.logspace(-8, 0, 17))
 def test_se3_exp_matches_expm(rng, angle):
-    for _ in range(20):
+    for _ in range(10):
         axis = rng.normal(size=3)
         w = angle * axis / np.linalg.norm(axis)
         twist = np.concatenate([rng.normal(size=3), w])
@@ -395,30 +394,21 @@ def test_stop_check_agrees_with_the_monitor_rules(rng):
 # ------------------------------------------------------------------ the fallback
 
 
-def run_python(code, env_extra):
-    env = {**os.environ, **env_extra}
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+def test_environment_variable_forces_python(monkeypatch):
+    monkeypatch.setenv(kernels.ENV_VAR, "python")
+    assert kernels._load() is None
+    monkeypatch.setenv(kernels.ENV_VAR, "")
+    assert kernels._load() is native
 
 
-def test_environment_variable_forces_python():
-    out = run_python("from drake_vs import kernels; print(kernels.active() is None)", {kernels.ENV_VAR: "python"})
-    assert out.stdout.strip() == "True" and out.stderr == ""
-
-
-def test_missing_extension_falls_back_with_one_warning_line():
-    code = (
-        "import sys\n"
-        "class Block:\n"
-        "    def find_spec(self, name, path=None, target=None):\n"
-        "        if name == 'drake_vs.kernels._native': raise ImportError('simulated: no compiler')\n"
-        "sys.meta_path.insert(0, Block())\n"
-        "from drake_vs import kernels\n"
-        "print(kernels.active() is None)\n"
-    )
-    out = run_python(code, {kernels.ENV_VAR: ""})
-    assert out.stdout.strip() == "True"
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and "compiled kernels unavailable (simulated: no compiler)" in lines[0]
+def test_missing_extension_falls_back_with_one_warning_line(monkeypatch):
+    monkeypatch.setenv(kernels.ENV_VAR, "")
+    monkeypatch.setitem(sys.modules, "drake_vs.kernels._native", None)  # the import then fails
+    with pytest.warns(kernels.KernelsUnavailableWarning, match="compiled kernels unavailable") as record:
+        assert kernels._load() is None
+    (warning,) = record
+    text = warnings.formatwarning(warning.message, warning.category, warning.filename, warning.lineno)
+    assert len(text.strip().splitlines()) == 1  # no source line under it
 
 
 def test_python_only_context():

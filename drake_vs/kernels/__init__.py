@@ -42,6 +42,7 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
 from __future__ import annotations
 
 import contextlib
+import importlib
 import os
 import warnings
 
@@ -70,7 +71,7 @@ def _load():
     if os.environ.get(ENV_VAR, "").strip().lower() == "python":
         return None
     try:
-        from drake_vs.kernels import _native
+        _native = importlib.import_module("drake_vs.kernels._native")
     except ImportError as error:
         # warn_explicit with no source file: the warning prints as one line.
         warnings.warn_explicit(
