@@ -71,6 +71,7 @@ inline void one_sided_jacobi_impl(double* W, int r_runtime, int c, double* V, do
     // (Rutishauser: |w_i'|^2 = |w_i|^2 - t gamma, |w_j'|^2 = |w_j|^2 + t gamma).
     for (int j = 0; j < c; ++j) sigma[j] = dot(W + j * r, W + j * r, r);
     bool rotated = false;
+    double largest_cos2 = 0.0;  // of the pairs rotated in this sweep
     for (int i = 0; i < c - 1; ++i) {
       for (int j = i + 1; j < c; ++j) {
         double* wi = W + i * r;
@@ -79,6 +80,7 @@ inline void one_sided_jacobi_impl(double* W, int r_runtime, int c, double* V, do
         const double gamma = dot(wi, wj, r);
         if (!(gamma * gamma > tolerance2 * (alpha * beta))) continue;
         rotated = true;
+        largest_cos2 = std::max(largest_cos2, gamma * gamma / (alpha * beta));
         const double zeta = (beta - alpha) / (2.0 * gamma);
         const double t = std::copysign(1.0, zeta) / (std::fabs(zeta) + std::sqrt(1.0 + zeta * zeta));
         const double cs = 1.0 / std::sqrt(1.0 + t * t);
@@ -99,9 +101,11 @@ inline void one_sided_jacobi_impl(double* W, int r_runtime, int c, double* V, do
         sigma[j] = beta + t * gamma;
       }
     }
-    if (!rotated) break;
+    // Quadratic convergence: once every rotated pair had |cos| < 1e-8, the cosines left are
+    // about their squares (< 1e-16), at the tolerance: the confirming sweep is skipped.
+    if (!rotated || largest_cos2 < 1e-16) break;
   }
-  last_sweep_count() = sweep;
+  last_sweep_count() = sweep + 1;
   for (int j = 0; j < c; ++j) sigma[j] = std::sqrt(dot(W + j * r, W + j * r, r));
 }
 
