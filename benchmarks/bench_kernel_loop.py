@@ -27,19 +27,22 @@ import time
 
 import numpy as np
 from _timing import pin_to_one_core
-from kernel_prototype import build_judged_loop, patch_systems, unpatch_systems
+from kernel_prototype import build_judged_loop, judge_in_controller, patch_systems, unpatch_systems
 
 from drake_vs import load_scenario, scenario_with
 from drake_vs.simulation import StopMonitor, build_loop, make_simulator, simulate
 
 
-def run_once(scenario, judged: bool, monitor: bool, duration: float, profile=None):
-    """CPU seconds of AdvanceTo(duration), and the simulator."""
-    if judged:
+def run_once(scenario, judged, monitor: bool, duration: float, profile=None):
+    """CPU seconds of AdvanceTo(duration), and the simulator.  ``judged``: False, True (a Judge
+    system) or "controller" (the verdict in the controller's update)."""
+    if judged is True:
         loop, _ = build_judged_loop(scenario, tolerance=1e-300, max_depth=1e9)
     else:
         loop = build_loop(scenario)
     simulator = make_simulator(loop)
+    if judged == "controller":
+        judge_in_controller(loop, simulator, tolerance=1e-300, max_depth=1e9)
     if monitor:
         simulator.set_monitor(StopMonitor(loop, max_depth=1e9))
     simulator.Initialize()
@@ -59,6 +62,7 @@ VARIANTS = [
     ("python + judge", False, True, False),
     ("kernels + monitor", True, False, True),
     ("kernels + judge", True, True, False),
+    ("kernels + verdict in the controller's update", True, "controller", False),
     ("kernels, no stop check", True, False, False),
 ]
 
@@ -93,12 +97,25 @@ def check_agreement(name):
     context = simulator.get_context()
     unpatch_systems()
     features = loop.features_log.FindLog(context).data().T
+    # The verdict in the controller's update, same scenario.
+    patch_systems()
+    loop2 = build_loop(scenario)
+    simulator2 = make_simulator(loop2)
+    judge_in_controller(loop2, simulator2, scenario.simulation.stop_tolerance, max_depth,
+                        scenario.simulation.on_feature_loss == "stop")
+    simulator2.Initialize()
+    simulator2.AdvanceTo(scenario.simulation.duration)
+    unpatch_systems()
+    features2 = loop2.features_log.FindLog(simulator2.get_context()).data().T
     pose = loop.camera_pose_log.FindLog(context).data().T
     ref = reference.log
     same_rows = features.shape[0] == ref.features.shape[0]
     return dict(
         reference_verdict=reference.summary.verdict, reference_time=reference.summary.final_time,
         judge_verdict=judge.verdict, judge_time=judge.time, same_rows=same_rows,
+        controller_verdict=loop2.controller.__dict__.get("verdict"),
+        controller_time=loop2.controller.__dict__.get("verdict_time"),
+        controller_same_log=features2.shape == ref.features.shape and float(np.max(np.abs(features2 - ref.features))) < 1e-12,
         max_feature_difference=float(np.max(np.abs(features - ref.features))) if same_rows else float("nan"),
         max_pose_difference=float(np.max(np.abs(pose - ref.pose_WC))) if same_rows else float("nan"))
 
@@ -140,6 +157,8 @@ def main() -> None:
           f"{a['judge_verdict']} at t = {a['judge_time']:.3f} s; same log rows: {a['same_rows']}; "
           f"max |features - today's| = {a['max_feature_difference']:.2e}, "
           f"max |camera pose - today's| = {a['max_pose_difference']:.2e}")
+    print(f"stop with the verdict in the controller's update: {a['controller_verdict']} at t = "
+          f"{a['controller_time']:.3f} s; log within 1e-12 of today's: {a['controller_same_log']}")
     if args.profile:
         profile_breakdown(scenario, args.duration)
 

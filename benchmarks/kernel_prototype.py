@@ -49,9 +49,46 @@ def _compute_law(self, context):
 
 
 def _update_twist(self, context, discrete_state):
+    stop = self.__dict__.get("_k_stop")
+    if stop is not None and self.__dict__.get("_k_initialized"):
+        return _update_twist_and_judge(self, context, discrete_state, stop)
+    # The initialization update (the first call) computes the first twist without judging: the
+    # monitor's first check sees that twist, and the periodic update at t = 0 judges with it.
+    self.__dict__["_k_initialized"] = True
     twist, condition = _compute_law(self, context)
     discrete_state.get_mutable_vector(self._twist_state).SetFromVector(twist)
     discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
+
+
+def _update_twist_and_judge(self, context, discrete_state, stop):
+    """The law, and the monitor's verdict on this sample (the twist and condition held from the
+    previous sample, as the monitor sees them at t_k), from the inputs read once."""
+    law = self.__dict__["_k_law"]
+    s, Z = self.features_input.Eval(context), self.depths_input.Eval(context)
+    s_star = self.desired_features_input.Eval(context)
+    valid = self.feature_valid_input.Eval(context) if self.feature_valid_input.HasValue(context) else None
+    held_twist = context.get_discrete_state(self._twist_state).get_value()
+    held_condition = context.get_discrete_state(self._condition_state).get_value()[0]
+    code, error2 = stop.check(s, s_star, Z, self.__dict__["_k_visible"](), held_twist, held_condition)[:2]
+    twist, condition = law(s, Z, s_star, self.desired_depths_input.Eval(context), valid)
+    discrete_state.get_mutable_vector(self._twist_state).SetFromVector(twist)
+    discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
+    if code == 0:
+        return EventStatus.Succeeded()
+    self.__dict__["verdict"], self.__dict__["verdict_time"] = kernels.STOP_CODES[code], context.get_time()
+    return EventStatus.ReachedTermination(self, f"{kernels.STOP_CODES[code]}: ||e|| = {math.sqrt(error2):.3g}")
+
+
+def judge_in_controller(loop, simulator, tolerance, max_depth, stop_on_loss=False):
+    """Make the (patched) controller of a built kinematic loop judge each sample in its update.
+    Visibility is read from the camera's ``visible`` output in the simulator's context (a real
+    system would take it through an input port)."""
+    controller, camera = loop.controller, loop.point_camera
+    controller.__dict__["_k_law"] = kernels.ibvs_law(controller.num_points, controller.parameters)
+    controller.__dict__["_k_stop"] = kernels.native.StopCheck(
+        controller.num_points, tolerance, max_depth, (1e-4 * controller.parameters.gain) ** 2, True, stop_on_loss, 1e8)
+    camera_context = camera.GetMyContextFromRoot(simulator.get_context())
+    controller.__dict__["_k_visible"] = lambda: camera.visible_output.Eval(camera_context)
 
 
 # ---------------------------------------------------------------- FreeCamera (exact hold)
