@@ -51,6 +51,23 @@ def depth_limit(loop: Loop, root_context) -> float:
     return ratio * max(float(np.max(initial)), float(np.max(loop.desired_depths)))
 
 
+#: Rough cost of one simulator step (s), to tell a user what a refused run would have cost:
+#: about 0.1 ms for a free-camera sample, 0.3 ms for an arm's 1 ms step (docs/performance.md).
+STEP_COST = {"free_camera": 1e-4, "arm": 3e-4}
+
+
+def check_run_cost(loop: Loop) -> None:
+    """Refuse, before it starts, a run that would take more steps than ``simulation.max_steps``."""
+    sim = loop.scenario.simulation
+    steps = loop.minimum_steps()
+    if steps > sim.max_steps:
+        cost = steps * STEP_COST["arm" if loop.robot is not None else "free_camera"]
+        loop.scenario.where("simulation.max_steps").fail(
+            f"the run would take at least {steps:.3g} simulator steps ({sim.duration:g} s simulated; about "
+            f"{cost / 3600:.3g} h of computing) and the bound is {sim.max_steps:.3g}; shorten "
+            "simulation.duration, lengthen the time steps, or raise simulation.max_steps to run it")
+
+
 def simulate(scenario: Scenario | str, loop: Loop | None = None, initial_pose_WC: np.ndarray | None = None
              ) -> SimulationResult:
     """Build (unless ``loop`` is given), run and judge a scenario.
@@ -65,6 +82,7 @@ def simulate(scenario: Scenario | str, loop: Loop | None = None, initial_pose_WC
         scenario = load_scenario(scenario)
     if loop is None:
         loop = build_loop(scenario)
+    check_run_cost(loop)
     simulator = make_simulator(loop)
     context = simulator.get_mutable_context()
     if initial_pose_WC is not None:

@@ -132,3 +132,47 @@ def test_every_schema_field_is_documented():
                    sc.SimulationConfig, SimulatorConfig, sc.RobotConfig, sc.SensorConfig, sc.CalibrationErrorConfig):
         for name in schema_fields(schema):
             assert f"`{name}" in doc or f".{name}`" in doc, f"{schema.__name__}.{name} missing from docs/scenarios.md"
+
+
+def test_every_range_is_documented_beside_its_field():
+    """docs/scenarios.md shows each numeric field's range, as the code checks it."""
+    import re
+    from pathlib import Path
+
+    from drake_vs.scenario import camera, robot, sensor, simulation, target
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
+    sections = {"camera": camera.RANGES, "target": target.RANGES, "simulation": simulation.RANGES,
+                "sensor": sensor.RANGES, "robot": robot.RANGES,
+                "integrator": simulation.INTEGRATOR_RANGES, "calibration_error": sensor.CALIBRATION_RANGES}
+    for section, ranges in sections.items():
+        for name, rng in ranges.items():
+            rows = [line for line in doc.splitlines()
+                    if line.startswith("|") and re.search(rf"`({section}\.)?{name}`|, `{name}`", line)]
+            assert rows and any(rng.text() in row for row in rows), f"{section}.{name}: range {rng.text()} not documented"
+
+
+@pytest.mark.parametrize("edit,message", [
+    (("  fx: 800.0", "  fx: 1.0e+300"), r"camera.fx: 1e300 px is outside its range \[1, 1e6\] px"),
+    (("  width: 640", "  width: 100000"), r"camera.width: 100000 px is outside its range \[1, 20000\] px"),
+    (("  duration: 30.0", "  duration: 1.0e+9"), r"simulation.duration: 1e9 s is outside its range"),
+    (("  stop_tolerance: 1.0e-6", "  stop_tolerance: 1.0e+300"), r"simulation.stop_tolerance: 1e300 is outside its range \[1e-15, 0.1\]"),
+    (("    accuracy: 1.0e-6", "    accuracy: 1.0e-300"), r"simulation.integrator.accuracy: 1e-300 is outside"),
+    (("    translation: [0.15, -0.1, 1.0]", "    translation: [0.15, -0.1, 1.0e+300]"),
+     r"poses.X_CO_initial.translation\[2\]: 1e300 m is outside its range"),
+    (("  points: [[-0.1, -0.1, 0.0],", "  points: [[-0.1, -0.1, 1.0e+5],"), r"target.points\[0\]\[2\]: 100000 m is outside"),
+])
+def test_values_outside_their_physical_range_name_the_field(edit, message):
+    old, new = edit
+    assert old in BASE, old
+    with pytest.raises(ScenarioError, match=message):
+        scenario_from_yaml(BASE.replace(old, new), source="range.yaml")
+
+
+def test_a_run_too_long_to_finish_is_refused_with_its_cost():
+    from drake_vs import simulate
+
+    s = scenario_with(load_scenario("tutorial4pts"), **{"simulation.duration": 1e6, "controller.period": 1e-5})
+    with pytest.raises(ScenarioError, match=r"simulation.max_steps: the run would take at least 1e\+11 simulator "
+                                            r"steps .* raise simulation.max_steps to run it"):
+        simulate(s)

@@ -173,6 +173,20 @@ class Loop:
         acts ``latency`` after the frame)."""
         return max((record.offset for record in self.logs.records), default=0.0)
 
+    def minimum_steps(self) -> int:
+        """A lower bound on the simulator steps a full run takes: every event (controller
+        sample, torque or plant step) ends a step, and an integrated loop steps at least every
+        ``max_step_size``."""
+        sim, robot = self.scenario.simulation, self.scenario.robot
+        periods = [self.logs.period] if self.logs.period else []
+        if robot is not None:
+            periods += [robot.torque_period] + ([robot.plant_time_step] if robot.discrete_plant else [])
+        if self.diagram.num_continuous_states():
+            periods.append(sim.integrator.max_step_size)
+        if not periods:
+            return 1
+        return int(np.ceil(self.end_time() / min(periods)))
+
     def end_time(self) -> float:
         """When a run of the full duration ends: at the last sample's last decision for sampled
         loops (so the last row of the log is a complete sample like every other), else at the

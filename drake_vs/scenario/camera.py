@@ -6,6 +6,16 @@ from dataclasses import dataclass
 
 from drake_vs.intrinsics import CameraIntrinsics, IntrinsicsError
 from drake_vs.scenario.errors import ScenarioError, Where
+from drake_vs.scenario.ranges import Range, check_ranges
+
+#: What a real camera can have (image sizes up to 20k px, focal lengths 1 px to 1e6 px).
+RANGES = {
+    "width": Range(1, 20000, unit="px"), "height": Range(1, 20000, unit="px"),
+    "fx": Range(1, 1e6, unit="px"), "fy": Range(1, 1e6, unit="px"),
+    "focal_length": Range(1e-5, 10, unit="m"),
+    "pixel_width": Range(1e-8, 1e-2, unit="m"), "pixel_height": Range(1e-8, 1e-2, unit="m"),
+    "cx": Range(-1e5, 1e5, unit="px"), "cy": Range(-1e5, 1e5, unit="px"), "skew": Range(-1e5, 1e5, unit="px"),
+}
 
 
 @dataclass
@@ -51,3 +61,4 @@ class CameraConfig:
 
     def validate(self, where: Where) -> None:
         self.intrinsics(where)
+        check_ranges(self, where, RANGES)

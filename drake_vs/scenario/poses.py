@@ -19,6 +19,10 @@ from pydrake.math import RigidTransform
 
 from drake_vs.projection import PointBehindCameraError, project_points, transform_points
 from drake_vs.scenario.errors import Where
+from drake_vs.scenario.ranges import Range
+
+#: Poses within 10 km of the world origin.
+TRANSLATION_RANGE = Range(-1e4, 1e4, unit="m")
 
 CAMERA_FORM = ("X_CO_initial", "X_CO_desired")
 WORLD_FORM = ("X_WO", "X_WC_initial", "X_WC_desired")
@@ -95,6 +99,8 @@ def checked_transform(where: Where, t: Transform) -> RigidTransform:
     R = X.rotation().matrix()
     if not (np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
         where.field("rotation").fail("is not a rotation (zero-length axis?)")
+    for i, value in enumerate(X.translation()):
+        TRANSLATION_RANGE.check(Where(where.source, f"{where.path}.translation[{i}]"), float(value))
     return X
 
 

@@ -10,11 +10,23 @@ from pydrake.common.schema import Transform
 from drake_vs.arm_model import EYE_IN_HAND, EYE_TO_HAND, Mount
 from drake_vs.scenario.errors import Where
 from drake_vs.scenario.poses import checked_transform
+from drake_vs.scenario.ranges import Range, check_ranges
 from drake_vs.scenario.yaml_text import short_repr
 
 ROBOT_MODELS = ("puma560",)
 ROBOT_CONTROLS = ("resolved_rate", "visual_computed_torque")
 _MOUNT_FRAMES = {EYE_IN_HAND: ("X_EC", "X_WO"), EYE_TO_HAND: ("X_WC", "X_EO")}
+
+#: Joint angles within +-2 turns; time steps from 10 us to 0.1 s; gains a digital joint loop
+#: could use.
+RANGES = {
+    "q_initial_deg": Range(-720, 720, unit="deg"), "joint_limits_deg": Range(-720, 720, unit="deg"),
+    "velocity_limit_scale": Range(0, 10, low_open=True), "plant_time_step": Range(1e-5, 0.1, unit="s", zero_allowed=True),
+    "torque_period": Range(1e-5, 0.1, unit="s"), "kp": Range(0, 1e7, low_open=True, unit="1/s^2"),
+    "kd": Range(0, 1e5, low_open=True, unit="1/s"), "ki": Range(0, 1e8, unit="1/s^3"),
+    "feature_kp": Range(0, 1e5, low_open=True, unit="1/s^2"), "feature_kd": Range(0, 1e4, low_open=True, unit="1/s"),
+    "torque_limit_scale": Range(0, 10, low_open=True), "stuck_time": Range(1e-3, 1e6, unit="s"),
+}
 
 
 @dataclass
@@ -115,3 +127,4 @@ class RobotConfig:
                 where.field(name).fail(f"must be positive, got {getattr(self, name)}")
         if not self.ki >= 0:
             where.field("ki").fail(f"must be >= 0, got {self.ki}")
+        check_ranges(self, where, RANGES)

@@ -9,10 +9,18 @@ import numpy as np
 
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.scenario.errors import Where
+from drake_vs.scenario.ranges import Range, check_ranges
 from drake_vs.scenario.yaml_text import short_repr
 from drake_vs.target_model import model_path, read_target_model
 
 SENSOR_KINDS = ("ideal", "rendered")
+
+RANGES = {"pixel_noise": Range(0, 100, unit="px"), "noise_seed": Range(0, 2**63 - 1),
+          "saved_frames": Range(0, 1)}
+#: A believed focal length within a factor 1000 of the true one; a principal point off by at
+#: most 1e5 px.
+CALIBRATION_RANGES = {"fx_scale": Range(1e-3, 1e3), "fy_scale": Range(1e-3, 1e3),
+                      "cx_offset": Range(-1e5, 1e5, unit="px"), "cy_offset": Range(-1e5, 1e5, unit="px")}
 DEPTH_SOURCES = ("image", "model")
 
 
@@ -40,6 +48,7 @@ class CalibrationErrorConfig:
         for name in ("fx_scale", "fy_scale"):
             if not getattr(self, name) > 0:
                 where.field(name).fail(f"must be positive, got {getattr(self, name)}")
+        check_ranges(self, where, CALIBRATION_RANGES)
 
 
 @dataclass
@@ -90,6 +99,7 @@ class SensorConfig:
             where.field("pixel_noise").fail(f"must be >= 0 px, got {self.pixel_noise}")
         if any(not 0.0 <= f <= 1.0 for f in self.saved_frames):
             where.field("saved_frames").fail(f"fractions of the run must be in [0, 1], got {short_repr(self.saved_frames)}")
+        check_ranges(self, where, RANGES)
         if not self.rendered:
             if self.pixel_noise > 0:
                 where.field("pixel_noise").fail("pixel noise needs the rendered sensor (sensor.kind: rendered)")

@@ -7,8 +7,24 @@ from dataclasses import dataclass, field
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_vs.scenario.errors import Where
+from drake_vs.scenario.ranges import Range, check_ranges
 
 CAMERA_MOTIONS = ("exact_hold", "integrate")
+
+#: At most 11.6 days simulated; a tolerance on normalized features between 1e-15 and 0.1 (about
+#: 80 px at 800 px focal length); time steps of at least 1 us.
+RANGES = {
+    "duration": Range(1e-6, 1e6, unit="s"),
+    "stop_tolerance": Range(1e-15, 0.1),
+    "max_depth_ratio": Range(1, 1e6, low_open=True),
+    "log_period": Range(1e-6, 1e6, unit="s", zero_allowed=True),
+    "max_steps": Range(1, 1e10),
+}
+INTEGRATOR_RANGES = {
+    "accuracy": Range(1e-14, 1),
+    "max_step_size": Range(1e-6, 1e6, unit="s"),
+    "target_realtime_rate": Range(0, 1e3),
+}
 FEATURE_LOSS_POLICIES = ("stop", "continue")
 
 
@@ -35,6 +51,8 @@ class SimulationConfig:
             behind the camera) or ``continue`` (servo on the visible ones while >= 3).
         image_margin: pixels from the border inside which a feature counts as lost.
         log_period: for a continuous law, log every step (0) or at this period (s).
+        max_steps: a run that would take more simulator steps (or controller samples) than
+            this is refused before it starts, with its estimated cost (raise it to run it).
     """
 
     duration: float = 30.0
@@ -45,6 +63,7 @@ class SimulationConfig:
     on_feature_loss: str = "stop"
     image_margin: float = 0.0
     log_period: float = 0.0
+    max_steps: int = 20_000_000
 
     def validate(self, where: Where, image_size: tuple[int, int]) -> None:
         if not self.duration > 0:
@@ -76,3 +95,7 @@ class SimulationConfig:
         half = min(image_size) / 2
         if not 0 <= self.image_margin < half:
             where.field("image_margin").fail(f"must be in [0, {half:g}) px, got {self.image_margin}")
+        check_ranges(self, where, RANGES)
+        check_ranges(self.integrator, integrator, INTEGRATOR_RANGES)
+        if self.log_period > self.duration:
+            where.field("log_period").fail(f"{self.log_period:g} s is longer than the duration {self.duration:g} s")

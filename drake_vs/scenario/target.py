@@ -8,7 +8,12 @@ import numpy as np
 
 from drake_vs.control_law import MIN_FEATURES
 from drake_vs.scenario.errors import Where
+from drake_vs.scenario.ranges import Range, check_ranges
 from drake_vs.scenario.yaml_text import short_repr
+
+#: Target points within 10 km of the target frame; a target moving at most 1 km/s, 1000 rad/s.
+RANGES = {"points": Range(-1e4, 1e4, unit="m")}
+TWIST_RANGES = (Range(-1e3, 1e3, unit="m/s"), Range(-1e3, 1e3, unit="rad/s"))
 
 
 @dataclass
@@ -39,3 +44,6 @@ class TargetConfig:
                 where.field("twist").fail(f"needs 6 finite numbers [vx, vy, vz, wx, wy, wz] (m/s, rad/s), got {short_repr(self.twist)}")
             if has_robot:
                 where.field("twist").fail("a moving target is supported with the free camera (no robot section)")
+            for i, value in enumerate(self.twist):
+                TWIST_RANGES[i // 3].check(Where(where.source, f"{where.path}.twist[{i}]"), value)
+        check_ranges(self, where, RANGES)
