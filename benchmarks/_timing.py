@@ -17,7 +17,7 @@ def pin_to_one_core() -> None:
 def best_run(scenario, duration: float, repeat: int) -> tuple[float, int, object]:
     """(best wall time of Simulator.AdvanceTo(duration), steps, last loop) over ``repeat``
     fresh builds, with the loop's RunJudge (callers disable early stops, e.g. a tolerance of
-    1e-300; the camera-retreat bound is lifted here)."""
+    0; the camera-retreat bound is lifted here)."""
     from drake_vs.loops import build_loop
     from drake_vs.simulation import make_simulator
 

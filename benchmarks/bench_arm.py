@@ -64,7 +64,7 @@ def main() -> None:
     print(f"{'case':52s} {'wall s':>7s} {'x real time':>11s} {'ms/sim s':>9s} {'steps':>6s}")
     for label, name, overrides in CASES:
         s = scenario_with(load_scenario(name), **{"simulation.duration": args.duration,
-                                                  "simulation.stop_tolerance": 1e-300, **overrides})
+                                                  "simulation.stop_tolerance": 0.0, **overrides})
         best, steps, _ = best_run(s, args.duration, args.repeat)
         rows.append(dict(case=label, wall_s=best, real_time_factor=args.duration / best,
                          ms_per_simulated_s=best / args.duration * 1e3, steps=steps))

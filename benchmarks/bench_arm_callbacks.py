@@ -102,7 +102,7 @@ def main() -> None:
     args = parser.parse_args()
     pin_to_one_core()
     scenario = scenario_with(load_scenario(args.scenario), **{"simulation.duration": args.duration,
-                                                              "simulation.stop_tolerance": 1e-300})
+                                                              "simulation.stop_tolerance": 0.0})
     rates, steps = count_python_calls(scenario, 1.0)
     print(f"{args.scenario}: {steps:.0f} simulator steps per simulated second; Python calls per simulated second:")
     for name, rate in sorted(rates.items(), key=lambda item: -item[1])[:25]:

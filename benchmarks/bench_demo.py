@@ -29,7 +29,7 @@ def main() -> None:
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
     pin_to_one_core()
-    base = {"simulation.duration": args.duration, "simulation.stop_tolerance": 1e-300}
+    base = {"simulation.duration": args.duration, "simulation.stop_tolerance": 0.0}
     rendered = scenario_with(load_scenario("puma_rendered"), **base)
     ideal = scenario_with(load_scenario("puma_eye_in_hand"), **base)
     t_rendered = wall(rendered, args.duration, args.repeat)

@@ -141,7 +141,7 @@ def main() -> None:
     args = parser.parse_args()
     pin_to_one_core()
     scenario = scenario_with(load_scenario(args.scenario), **{"simulation.duration": args.duration,
-                                                              "simulation.stop_tolerance": 1e-300})
+                                                              "simulation.stop_tolerance": 0.0})
     if args.spin:
         _, use_kernels, judged, monitor = next(v for v in VARIANTS if v[0] == args.spin_variant)
         (patch_systems if use_kernels else unpatch_systems)()

@@ -3,7 +3,7 @@
 Run:  python benchmarks/bench_kinematic.py [--repeat 5] [--json out.json]
 
 Times only ``Simulator.AdvanceTo`` (not import, scenario loading or diagram build), as the
-best of ``--repeat`` runs on one core.  Early stopping is disabled (stop tolerance 1e-300) so
+best of ``--repeat`` runs on one core.  Early stopping is disabled (stop tolerance 0) so
 every run covers the full duration.  Also reports the fixed per-sample cost of the Drake
 event machinery with trivial Python systems (same number of events and loggers), to show how
 much of a sample is framework overhead and how much is the IBVS numerics.
@@ -92,7 +92,7 @@ def main() -> None:
     print(f"{'case':62s} {'wall ms':>8s} {'ms/sim s':>9s} {'us/sample':>10s} {'steps':>6s}")
     for label, name, overrides in CASES:
         s = scenario_with(load_scenario(name), **{"simulation.duration": args.duration,
-                                                  "simulation.stop_tolerance": 1e-300, **overrides})
+                                                  "simulation.stop_tolerance": 0.0, **overrides})
         wall, steps = time_run(s, args.repeat)
         samples = round(args.duration / s.controller.period) + 1 if s.controller.period > 0 else None
         per_sample = wall / samples * 1e6 if samples else float("nan")

@@ -12,10 +12,13 @@ A SCENARIO is a YAML file or the name of a shipped scenario.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
 DEFAULT_SCENARIO = "puma_rendered"
+#: Largest region sweep `drake-vs analyze` starts (about 17 min on one process at 50 ms a run).
+MAX_SWEEP_RUNS = 20_000
 
 
 # Commands import what they use when they run: ``drake-vs list`` should not pay for rendering or
@@ -31,6 +34,8 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"scenario file or shipped name (default: {DEFAULT_SCENARIO})")
     p.add_argument("--out", type=Path, default=None, help="results folder (default: results/<scenario name>)")
     p.add_argument("--no-plot", action="store_true", help="skip plot.png")
+    p.add_argument("--wall-time-limit", type=_positive_seconds, default=None, metavar="SECONDS",
+                   help="stop the run (verdict interrupted, results written) after this much wall time")
 
     p = sub.add_parser("graph", help="export the diagram of a scenario as Graphviz DOT (and SVG/PNG)")
     p.add_argument("scenario")
@@ -45,44 +50,108 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("scenario")
     p.add_argument("--out", type=Path, default=None, help="report folder (default: results/<scenario name>/stability)")
     p.add_argument("--no-sweep", action="store_true", help="skip the region-of-attraction sweep")
-    p.add_argument("--rolls", type=int, default=13, help="grid: rotations about the optical axis from 0 to 180 deg")
-    p.add_argument("--depths", type=int, default=7, help="grid: initial/desired depth ratios from 0.6 to 1.8")
-    p.add_argument("--samples", type=int, default=0, help="extra random initial poses (roll, depth, tilt, offset)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random initial poses")
-    p.add_argument("--depth-modes", default="current,desired,mean", help="comma-separated depth modes to sweep")
-    p.add_argument("--tolerance", type=float, default=None, help="sweep stop tolerance (default: the scenario's)")
-    p.add_argument("--processes", type=int, default=None, help="sweep processes (default: all cores)")
+    p.add_argument("--rolls", type=_whole(1, 361), default=13,
+                   help="grid: rotations about the optical axis from 0 to 180 deg (1 to 361)")
+    p.add_argument("--depths", type=_whole(1, 101), default=7, help="grid: initial/desired depth ratios from 0.6 to 1.8 (1 to 101)")
+    p.add_argument("--samples", type=_whole(0, 100_000), default=0,
+                   help="extra random initial poses (roll, depth, tilt, offset; 0 to 100000)")
+    p.add_argument("--seed", type=_whole(0, 2**63 - 1), default=0, help="seed of the random initial poses")
+    p.add_argument("--depth-modes", type=_depth_modes, default="current,desired,mean",
+                   help="comma-separated depth modes to sweep (current, desired, mean, constant)")
+    p.add_argument("--tolerance", type=_number(1e-15, 0.1), default=None,
+                   help="sweep stop tolerance in [1e-15, 0.1] (default: the scenario's)")
+    p.add_argument("--processes", type=_whole(1, 256), default=None, help="sweep processes (default: all cores)")
 
     args = parser.parse_args(argv)
-    from drake_vs.scenario import ScenarioError
-
     try:
-        return _COMMANDS[args.command](args)
-    except ScenarioError as exc:
-        print(f"drake-vs: error: {exc}", file=sys.stderr)
-        return 2
+        from drake_vs.output_paths import OutputPathError
+        from drake_vs.scenario import ScenarioError
+
+        try:
+            return _COMMANDS[args.command](args)
+        except (ScenarioError, OutputPathError) as exc:
+            print(f"drake-vs: error: {exc}", file=sys.stderr)
+            return 2
+    except KeyboardInterrupt:  # before or after a run (a run itself stops with the verdict "interrupted")
+        print("drake-vs: interrupted", file=sys.stderr)
+        return 130
+    except Exception as error:  # a bug: one line for the user, the traceback with DRAKE_VS_DEBUG=1
+        if os.environ.get("DRAKE_VS_DEBUG"):
+            raise
+        print(f"drake-vs: internal error: {type(error).__name__}: {str(error)[:500]} (run again with "
+              "DRAKE_VS_DEBUG=1 for the traceback, and please report it)", file=sys.stderr)
+        return 1
+
+
+def _whole(low: int, high: int):
+    """An argparse type: a whole number in [low, high]."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be in [{low}, {high}], got {value}")
+        return value
+    return parse
+
+
+def _number(low: float, high: float):
+    """An argparse type: a finite number in [low, high]."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be in [{low:g}, {high:g}], got {text}")
+        return value
+    return parse
+
+
+def _depth_modes(text: str) -> tuple[str, ...]:
+    modes = tuple(m.strip() for m in text.split(",") if m.strip())
+    bad = [m for m in modes if m not in ("current", "desired", "mean", "constant")]
+    if not modes or bad:
+        raise argparse.ArgumentTypeError(f"expected depth modes among current, desired, mean, constant, got {text!r}")
+    return modes
+
+
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not 0 < value < 1e7:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1e7) s, got {text}")
+    return value
 
 
 def _simulate(args) -> int:
+    from drake_vs.output_paths import results_folder
     from drake_vs.outputs import format_summary, write_results
+    from drake_vs.scenario import load_scenario
     from drake_vs.simulation import simulate
+    from drake_vs.verdicts import Verdict
 
-    result = simulate(args.scenario)
-    out = args.out if args.out is not None else Path("results") / result.scenario.name
+    scenario = load_scenario(args.scenario)
+    out = results_folder(args.out, scenario.name)  # checked before the run, not after it
+    result = simulate(scenario, wall_time_limit=args.wall_time_limit)
     written = write_results(result, out, plot=not args.no_plot)
     print(format_summary(result))
     print(f"wrote      {', '.join(str(p) for p in written)}")
-    return 0
+    return 130 if result.summary.verdict == Verdict.INTERRUPTED.value else 0
 
 
 def _graph(args) -> int:
     from drake_vs.graph import export_graph
     from drake_vs.loops import build_loop
+    from drake_vs.output_paths import output_file
     from drake_vs.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    out = output_file(args.out, scenario.name, ".dot")
     loop = build_loop(scenario)
-    out = args.out if args.out is not None else Path(f"{scenario.name}.dot")
     for path in export_graph(loop.diagram, out):
         print(f"wrote {path}")
     return 0
@@ -109,15 +178,22 @@ def _analyze(args) -> int:
 
     from drake_vs.analysis.region import SweepSpec
     from drake_vs.analysis.report import analyze, write_report
-    from drake_vs.scenario import load_scenario
+    from drake_vs.output_paths import results_folder
+    from drake_vs.scenario import ScenarioError, load_scenario
 
     scenario = load_scenario(args.scenario)
     spec = None if args.no_sweep else SweepSpec(
         rolls_deg=tuple(np.linspace(0.0, 180.0, args.rolls)), depth_ratios=tuple(np.linspace(0.6, 1.8, args.depths)),
-        random_samples=args.samples, seed=args.seed, depth_modes=tuple(args.depth_modes.split(",")),
+        random_samples=args.samples, seed=args.seed, depth_modes=args.depth_modes,
         stop_tolerance=args.tolerance)
+    if spec is not None:
+        runs = len(spec.perturbations()) * len(spec.depth_modes)
+        if runs > MAX_SWEEP_RUNS:
+            raise ScenarioError(f"analyze: the region sweep would start {runs} runs (about {runs * 0.05 / 60:.0f} "
+                                f"min on one process) and the bound is {MAX_SWEEP_RUNS}; lower --rolls, --depths, "
+                                "--samples or the number of --depth-modes")
+    out = results_folder(args.out, scenario.name, "stability")
     report = analyze(scenario, spec, processes=args.processes, progress=sys.stderr)
-    out = args.out if args.out is not None else Path("results") / scenario.name / "stability"
     written = write_report(report, out)
     print(report.markdown())
     print(f"wrote {', '.join(str(p) for p in written)}")

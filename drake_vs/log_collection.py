@@ -70,7 +70,8 @@ def run_log(loop: Loop, root_context) -> RunLog:
     t, signals = collect_signals(loop.logs, root_context)
     features = signals["features"]
     # Pixels back through the intrinsics that made the features (the believed ones).
-    pixels = loop.believed_intrinsics.normalized_to_pixel(features.reshape(len(t), -1, 2)).reshape(len(t), -1)
+    n = loop.goal.depths.shape[0]
+    pixels = loop.believed_intrinsics.normalized_to_pixel(features.reshape(len(t), n, 2)).reshape(len(t), 2 * n)
     extra = {}
     if "state" in signals:
         x = signals["state"]

@@ -43,6 +43,8 @@ def limits_touched(loop: Loop, root_context) -> tuple[list[int], list[int]]:
 def summarize(loop: Loop, log: RunLog, outcome: Outcome, root_context, wall_time: float, steps: int) -> RunSummary:
     scenario = loop.scenario
     error_norm = log.error_norm
+    if len(log.t) == 0:  # stopped before the first sample completed: nothing to report but why
+        return _empty_summary(loop, outcome, wall_time, steps)
     joints_hit, torques_hit = limits_touched(loop, root_context) if loop.robot is not None else ([], [])
     conditions = log.camera_jacobian_condition[:, 0] if log.camera_jacobian_condition is not None else None
     if outcome.verdict is None:
@@ -81,6 +83,18 @@ def summarize(loop: Loop, log: RunLog, outcome: Outcome, root_context, wall_time
         depth_mode=scenario.controller.depth,
         extra=_arm_summary(loop, log, joints_hit, torques_hit, conditions),
     )
+
+
+def _empty_summary(loop: Loop, outcome: Outcome, wall_time: float, steps: int) -> RunSummary:
+    scenario, nan = loop.scenario, float("nan")
+    verdict = outcome.verdict or Verdict.TIME_OUT
+    return RunSummary(
+        scenario=scenario.name, converged=False, verdict=verdict.value,
+        reason=(outcome.reason or "no sample completed") + "; no sample was logged", final_time=0.0,
+        time_error_below_1e_3=None, time_error_below_1e_6=None, final_error_norm=nan, final_translation_error=nan,
+        final_rotation_error=nan, wall_time=wall_time, integrator_steps=int(steps), controller_samples=0, rows=0,
+        integrator=scenario.simulation.integrator.integration_scheme, accuracy=scenario.simulation.integrator.accuracy,
+        controller_period=scenario.controller.period, depth_mode=scenario.controller.depth, extra={})
 
 
 def _arm_summary(loop: Loop, log: RunLog, joints_hit, torques_hit, conditions) -> dict:

@@ -17,6 +17,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorS
 
 from drake_vs.log_collection import run_log
 from drake_vs.loops import Loop, build_loop
+from drake_vs.run_control import RunStopped, interruptible
 from drake_vs.run_log import RunLog, RunSummary
 from drake_vs.run_summary import Outcome, summarize
 from drake_vs.scenario import Scenario, load_scenario
@@ -24,6 +25,18 @@ from drake_vs.systems.run_judge import verdict_of
 from drake_vs.verdicts import RunError, Verdict
 
 __all__ = ["SimulationResult", "build_loop", "make_simulator", "simulate"]
+
+
+def _advance(simulator: Simulator, loop: Loop, outcome: Outcome) -> None:
+    """Run to the end time or the judge's verdict, then complete the last sample's decisions."""
+    status = simulator.Initialize()
+    if status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+        status = simulator.AdvanceTo(loop.end_time())
+    if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+        outcome.verdict, outcome.reason = verdict_of(status.message())
+    if loop.logs.records:
+        # The decisions taken at the last instant (the samples' updates) complete the last row.
+        simulator.AdvancePendingEvents()
 
 
 @dataclass
@@ -68,15 +81,21 @@ def check_run_cost(loop: Loop) -> None:
             "simulation.duration, lengthen the time steps, or raise simulation.max_steps to run it")
 
 
-def simulate(scenario: Scenario | str, loop: Loop | None = None, initial_pose_WC: np.ndarray | None = None
-             ) -> SimulationResult:
+def simulate(scenario: Scenario | str, loop: Loop | None = None, initial_pose_WC: np.ndarray | None = None,
+             wall_time_limit: float | None = None) -> SimulationResult:
     """Build (unless ``loop`` is given), run and judge a scenario.
+
+    Whatever ends the run (a verdict, the duration, Ctrl-C, SIGTERM, ``wall_time_limit``, a
+    system refusing its input, a failed simulation step), the result holds the log of every
+    sample up to then and a summary whose verdict says why it ended.
 
     Args:
         scenario: a Scenario or the name/path of one.
         loop: a diagram already built from ``scenario`` (reused across runs by sweeps).
         initial_pose_WC: free-camera loops: start from this camera pose vector instead of the
             scenario's.
+        wall_time_limit: stop (verdict ``interrupted``) after this many seconds of wall time
+            (main thread only).
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
@@ -94,16 +113,16 @@ def simulate(scenario: Scenario | str, loop: Loop | None = None, initial_pose_WC
     start = time.perf_counter()
     outcome = Outcome()
     try:
-        status = simulator.Initialize()
-        if status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-            status = simulator.AdvanceTo(loop.end_time())
-        if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-            outcome.verdict, outcome.reason = verdict_of(status.message())
-        if loop.logs.records:
-            # The decisions taken at the last instant (the samples' updates) complete the last row.
-            simulator.AdvancePendingEvents()
+        with interruptible(wall_time_limit):
+            _advance(simulator, loop, outcome)
     except RunError as error:  # a system refused its input (a broken camera image): keep the log so far
         outcome.verdict, outcome.reason = Verdict.ERROR, str(error)
+    except (KeyboardInterrupt, RunStopped) as stop:
+        why = stop.reason if isinstance(stop, RunStopped) else "interrupted by the user (Ctrl-C)"
+        outcome.verdict, outcome.reason = Verdict.INTERRUPTED, f"{why} at t = {simulator.get_context().get_time():.4g} s"
+    except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as error:  # Drake refused a step, a law failed
+        outcome.verdict, outcome.reason = Verdict.ERROR, f"the simulation failed at t = " \
+            f"{simulator.get_context().get_time():.4g} s: {str(error).splitlines()[0] if str(error) else type(error).__name__}"
     wall_time = time.perf_counter() - start
 
     log = run_log(loop, simulator.get_context())

@@ -23,8 +23,10 @@ class Verdict(str, Enum):
     * ``features_lost``: a feature left the image or went behind the camera.
     * ``limit_reached``: a joint or torque limit stopped the robot (arm scenarios).
     * ``time_out``: the duration elapsed without any of the above.
-    * ``error``: a system refused its input mid-run (e.g. an all-black camera image); the
-      reason is its message, and the log holds every row before it.
+    * ``error``: a system refused its input mid-run (e.g. an all-black camera image) or the
+      simulation failed; the reason is its message, and the log holds every row before it.
+    * ``interrupted``: stopped from outside (Ctrl-C, SIGTERM, the wall-clock limit); the log
+      holds every row before it.
     """
 
     CONVERGED = "converged"
@@ -35,3 +37,4 @@ class Verdict(str, Enum):
     LIMIT_REACHED = "limit_reached"
     TIME_OUT = "time_out"
     ERROR = "error"
+    INTERRUPTED = "interrupted"

@@ -156,7 +156,7 @@ def test_every_range_is_documented_beside_its_field():
     (("  fx: 800.0", "  fx: 1.0e+300"), r"camera.fx: 1e300 px is outside its range \[1, 1e6\] px"),
     (("  width: 640", "  width: 100000"), r"camera.width: 100000 px is outside its range \[1, 20000\] px"),
     (("  duration: 30.0", "  duration: 1.0e+9"), r"simulation.duration: 1e9 s is outside its range"),
-    (("  stop_tolerance: 1.0e-6", "  stop_tolerance: 1.0e+300"), r"simulation.stop_tolerance: 1e300 is outside its range \[1e-15, 0.1\]"),
+    (("  stop_tolerance: 1.0e-6", "  stop_tolerance: 1.0e+300"), r"simulation.stop_tolerance: 1e300 is outside its range 0 or \[1e-15, 0.1\]"),
     (("    accuracy: 1.0e-6", "    accuracy: 1.0e-300"), r"simulation.integrator.accuracy: 1e-300 is outside"),
     (("    translation: [0.15, -0.1, 1.0]", "    translation: [0.15, -0.1, 1.0e+300]"),
      r"poses.X_CO_initial.translation\[2\]: 1e300 m is outside its range"),

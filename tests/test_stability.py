@@ -72,7 +72,7 @@ def test_gain_bound_formula():
 def _error_growth(scenario, gain, samples=100):
     """||e|| after ``samples`` periods / ||e|| at the start, from a small perturbation."""
     s = scenario_with(scenario, **{"controller.gain": gain, "simulation.duration": samples * 0.04,
-                                   "simulation.stop_tolerance": 1e-300, "simulation.max_depth_ratio": 1e6})
+                                   "simulation.stop_tolerance": 0.0, "simulation.max_depth_ratio": 1e6})
     loop = build_free_camera_loop(s)
     q, p = se3_exp_pose_increment(1e-4 * np.array([1.0, -0.5, 0.3, 0.2, 0.4, -1.0]), 1.0)
     start = compose_pose_with_increment(pose_vector_from_rigid_transform(loop.geometry.X_WC_desired), q, p)

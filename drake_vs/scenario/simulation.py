@@ -15,7 +15,7 @@ CAMERA_MOTIONS = ("exact_hold", "integrate")
 #: 80 px at 800 px focal length); time steps of at least 1 us.
 RANGES = {
     "duration": Range(1e-6, 1e6, unit="s"),
-    "stop_tolerance": Range(1e-15, 0.1),
+    "stop_tolerance": Range(1e-15, 0.1, zero_allowed=True),
     "max_depth_ratio": Range(1, 1e6, low_open=True),
     "log_period": Range(1e-6, 1e6, unit="s", zero_allowed=True),
     "max_steps": Range(1, 1e10),
@@ -68,8 +68,8 @@ class SimulationConfig:
     def validate(self, where: Where, image_size: tuple[int, int]) -> None:
         if not self.duration > 0:
             where.field("duration").fail(f"must be positive (s), got {self.duration}")
-        if not self.stop_tolerance > 0:
-            where.field("stop_tolerance").fail(f"must be positive, got {self.stop_tolerance}")
+        if not self.stop_tolerance >= 0:
+            where.field("stop_tolerance").fail(f"must be >= 0 (0: never stop as converged), got {self.stop_tolerance}")
         integrator = where.field("integrator")
         schemes = GetIntegrationSchemes()
         if self.integrator.integration_scheme not in schemes:
