@@ -81,6 +81,8 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 
+from drake_vs.package_data import models_folder
+
 # --------------------------------------------------------------------------- names
 
 MODEL_NAME = "puma560"
@@ -91,8 +93,9 @@ JOINT_NAMES = tuple(f"puma_joint{i}" for i in range(1, 7))
 ACTUATOR_NAMES = tuple(f"puma_motor{i}" for i in range(1, 7))
 NUM_JOINTS = 6
 
-#: The committed model file (``<repo>/models/puma560.urdf``).
-URDF_PATH = Path(__file__).resolve().parents[1] / "models" / "puma560.urdf"
+#: The committed model file (``<repo>/models/puma560.urdf``, installed in the package
+#: ``drake_vs.models``).
+URDF_PATH = models_folder() / "puma560.urdf"
 
 INCH = 0.0254  # m, exact by definition
 

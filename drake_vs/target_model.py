@@ -24,7 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-MODELS = Path(__file__).resolve().parents[1] / "models"
+from drake_vs.package_data import models_folder
+
+MODELS = models_folder()  # the installed drake_vs.models (the repository's models/)
 DOT_THICKNESS = 1e-4  # m
 PLATE_THICKNESS = 0.004  # m
 PLATE_RGBA = (0.85, 0.85, 0.82, 1.0)
@@ -106,7 +108,7 @@ def read_target_model(path: Path) -> TargetModel:
 
 
 def model_path(name: str) -> Path:
-    """``models/<name>.sdf`` (a name) or the path itself (a path)."""
+    """``<name>.sdf`` in the package's models (a name) or the path itself (a path that exists)."""
     p = Path(name)
     if p.suffix == ".sdf":
         return p if p.is_absolute() or p.exists() else MODELS / p.name
