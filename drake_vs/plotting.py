@@ -1,9 +1,11 @@
-"""The four textbook panels of a visual-servoing run, written to plot.png.
+"""The textbook panels of a visual-servoing run, written to plot.png.
 
 1. feature trajectories in the image plane (pixels), start (o), end (x) and desired (+);
-2. the camera trajectory in 3-D (world frame W), with the target points;
-3. the commanded camera twist over time;
-4. the feature errors over time (and ||s - s*|| on a log scale).
+2. the scene in 3-D (world frame W): camera path, start and end frames, end frustum, target;
+3. the camera path close up (coloured by time), with its frames and the rays to the target
+   (panels 2 and 3: :mod:`drake_vs.plot_scene`);
+4. the commanded camera twist over time;
+5. the feature errors over time (and ||s - s*|| on a log scale).
 """
 
 from __future__ import annotations
@@ -17,19 +19,20 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from drake_vs.intrinsics import CameraIntrinsics  # noqa: E402
+from drake_vs.plot_scene import draw_camera_path, draw_scene  # noqa: E402
 from drake_vs.run_log import TWIST_COLUMNS, RunLog  # noqa: E402
-from drake_vs.se3 import rotation_matrix_from_quaternion  # noqa: E402
 
 
 def plot_run(log: RunLog, intrinsics: CameraIntrinsics, path: Path, title: str = "") -> None:
-    """Write the four-panel figure of a run to ``path`` (PNG)."""
-    fig = plt.figure(figsize=(13, 9.5))
+    """Write the five-panel figure of a run to ``path`` (PNG)."""
+    fig = plt.figure(figsize=(18, 10))
+    grid = fig.add_gridspec(2, 6)
     if title:
         fig.suptitle(title)
     n = log.num_points
     colors = plt.cm.tab10(np.arange(n) % 10)
 
-    ax = fig.add_subplot(2, 2, 1)
+    ax = fig.add_subplot(grid[0, 0:2])
     uv = log.pixels.reshape(len(log.t), n, 2)
     uv_star = intrinsics.normalized_to_pixel(log.desired_features.reshape(n, 2))
     for i in range(n):
@@ -46,33 +49,10 @@ def plot_run(log: RunLog, intrinsics: CameraIntrinsics, path: Path, title: str =
     ax.set_title("image features (o start, x end, + desired)")
     ax.legend(fontsize=7, loc="best")
 
-    ax = fig.add_subplot(2, 2, 2, projection="3d")
-    p = log.pose_WC[:, 4:]
-    ax.plot(p[:, 0], p[:, 1], p[:, 2], color="C0", lw=1.5, label="camera")
-    ax.scatter(*p[0], color="C0", marker="o", label="start")
-    ax.scatter(*p[-1], color="C3", marker="x", label="end")
-    R_WO = rotation_matrix_from_quaternion(log.pose_WO[-1, :4])
-    p_WP = log.p_OP @ R_WO.T + log.pose_WO[-1, 4:]
-    ax.scatter(p_WP[:, 0], p_WP[:, 1], p_WP[:, 2], color="k", marker="s", s=12, label="target points (end)")
-    p_WO = log.pose_WO[:, 4:]
-    if np.ptp(p_WO, axis=0).max() > 1e-9:  # the target moves (eye-to-hand): show its path too
-        ax.plot(p_WO[:, 0], p_WO[:, 1], p_WO[:, 2], color="C1", lw=1.5, label="target")
-        R0 = rotation_matrix_from_quaternion(log.pose_WO[0, :4])
-        p0 = log.p_OP @ R0.T + log.pose_WO[0, 4:]
-        ax.scatter(p0[:, 0], p0[:, 1], p0[:, 2], color="gray", marker="s", s=12, label="target points (start)")
-        p_WP = np.vstack([p_WP, p0, p_WO])
-    for k in np.linspace(0, len(log.t) - 1, min(6, len(log.t))).astype(int):
-        R = rotation_matrix_from_quaternion(log.pose_WC[k, :4])
-        scale = 0.05
-        ax.quiver(*p[k], *(R[:, 2] * scale), color="C2", lw=1)
-    _equal_3d(ax, np.vstack([p, p_WP]))
-    ax.set_xlabel("x_W (m)")
-    ax.set_ylabel("y_W (m)")
-    ax.set_zlabel("z_W (m)")
-    ax.set_title("camera and target in the world (green: optical axis)")
-    ax.legend(fontsize=7, loc="upper left")
+    draw_scene(fig.add_subplot(grid[0, 2:4], projection="3d"), log, intrinsics)
+    draw_camera_path(fig.add_subplot(grid[0, 4:6], projection="3d"), log)
 
-    ax = fig.add_subplot(2, 2, 3)
+    ax = fig.add_subplot(grid[1, 0:3])
     for j, name in enumerate(TWIST_COLUMNS):
         style = "-" if j < 3 else "--"
         unit = "m/s" if j < 3 else "rad/s"
@@ -83,7 +63,7 @@ def plot_run(log: RunLog, intrinsics: CameraIntrinsics, path: Path, title: str =
     ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3)
 
-    ax = fig.add_subplot(2, 2, 4)
+    ax = fig.add_subplot(grid[1, 3:6])
     e = log.error
     for i in range(n):
         ax.plot(log.t, e[:, 2 * i], "-", color=colors[i], lw=1, label=f"x{i} - x{i}*")
@@ -99,17 +79,9 @@ def plot_run(log: RunLog, intrinsics: CameraIntrinsics, path: Path, title: str =
     ax.legend(fontsize=6, ncol=2, loc="upper right")
     ax2.legend(fontsize=7, loc="lower left")
 
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.96))  # room for the title
     fig.savefig(path, dpi=100)
     plt.close(fig)
-
-
-def _equal_3d(ax, points: np.ndarray) -> None:
-    center = 0.5 * (points.max(axis=0) + points.min(axis=0))
-    radius = 0.5 * max(float(np.ptp(points, axis=0).max()), 1e-3)
-    ax.set_xlim(center[0] - radius, center[0] + radius)
-    ax.set_ylim(center[1] - radius, center[1] + radius)
-    ax.set_zlim(center[2] - radius, center[2] + radius)
 
 
 def plot_joints(log: RunLog, path: Path, joint_limits=None, torque_limits=None, title: str = "") -> None:
