@@ -1,0 +1,90 @@
+"""Progress bars (tqdm) for work that takes more than a few seconds: simulations, sweeps,
+analyses.  They go to stderr, and only when it is a terminal (and not ``--quiet``): a pipe, a
+file or a test sees nothing; the results summary stays on stdout.
+
+* :func:`progress_bar` -- a tqdm bar, disabled off a terminal.
+* :class:`SimulationBar` -- simulated time against the run's end time; a
+  :class:`~drake_vs.systems.simulation_progress.SimulationProgress` system (or a Simulator
+  monitor) calls :meth:`SimulationBar.update_to` at the controller's rate.
+* :class:`CountingStream` -- adapts code that reports progress as text lines ending in
+  ``"k/n runs ..."`` on a stream (``drake_vs.analysis.region``'s sweep) to a tqdm bar.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+
+from tqdm import tqdm
+
+
+def on_terminal(stream=None) -> bool:
+    """True when ``stream`` (default stderr) is a terminal."""
+    stream = sys.stderr if stream is None else stream
+    return bool(getattr(stream, "isatty", lambda: False)())
+
+
+def progress_bar(total: float, desc: str, unit: str = "it", quiet: bool = False, stream=None, **kwargs) -> tqdm:
+    """A tqdm bar on ``stream`` (default stderr), disabled unless it is a terminal and not
+    ``quiet``.  A disabled bar accepts every call and prints nothing."""
+    stream = sys.stderr if stream is None else stream
+    return tqdm(total=total, desc=desc, unit=unit, file=stream, disable=quiet or not on_terminal(stream),
+                dynamic_ncols=True, leave=False, **kwargs)
+
+
+class SimulationBar:
+    """Simulated time of a run, from 0 to ``end_time`` seconds, as a progress bar."""
+
+    FORMAT = "{desc}: {bar} {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]"
+
+    def __init__(self, name: str, end_time: float, quiet: bool = False, stream=None):
+        self.bar = progress_bar(end_time, f"simulate {name}", quiet=quiet, stream=stream, bar_format=self.FORMAT)
+        self.end_time = float(end_time)
+        self.t = 0.0  # simulated time reached (s)
+
+    @property
+    def disabled(self) -> bool:
+        return self.bar.disable
+
+    def update_to(self, t: float) -> None:
+        """Move the bar to simulated time ``t`` (s); never backwards."""
+        t = min(float(t), self.end_time)
+        if t > self.t:
+            self.bar.update(t - self.t)
+            self.t = t
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+class CountingStream:
+    """A stream for code that writes progress as text containing ``"<done>/<total> runs"``:
+    each write moves a tqdm bar (on stderr, terminals only) instead of printing the text."""
+
+    _COUNT = re.compile(r"(\d+)/(\d+) runs")
+
+    def __init__(self, desc: str, quiet: bool = False, stream=None):
+        self.desc, self.quiet, self.stream = desc, quiet, stream
+        self.bar = None
+
+    def isatty(self) -> bool:  # the writer then sends one update per step, not per quarter
+        return True
+
+    def write(self, text: str) -> int:
+        match = self._COUNT.search(text)
+        if match:
+            done, total = int(match.group(1)), int(match.group(2))
+            if self.bar is None:
+                self.bar = progress_bar(total, self.desc, unit="run", quiet=self.quiet, stream=self.stream)
+            self.bar.update(done - self.bar.n)
+            if done >= total:
+                self.close()
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None

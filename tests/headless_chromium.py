@@ -1,0 +1,67 @@
+"""Open a local page in headless Chromium (Debian's ``chromium``): a screenshot, or the DOM
+after its scripts ran.  Used by the tests of replay.html and index.html.
+
+Flags: no sandbox (root), no network chatter (background networking, component updates,
+sync, first run), a fresh profile per call, and WebGL through SwiftShader on the CPU.  With
+Chromium 150 ``--use-gl=swiftshader`` no longer gives a WebGL context ("Could not create a
+WebGL context ... GL_RENDERER = Disabled"); ANGLE's SwiftShader backend does, and needs
+``--enable-unsafe-swiftshader`` since Chromium 130.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
+         "--hide-scrollbars"]
+
+
+def chromium() -> str:
+    """The Chromium binary, or skip the test (``.ci/run`` installs Debian's ``chromium``)."""
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    pytest.skip("headless Chromium not installed (apt-get install chromium; .ci/run does it)")
+
+
+def _run(page: Path, extra: list[str], timeout: float = 120) -> subprocess.CompletedProcess:
+    with tempfile.TemporaryDirectory(prefix="chromium-profile-") as profile:
+        return subprocess.run([chromium(), *FLAGS, f"--user-data-dir={profile}", *extra, Path(page).resolve().as_uri()],
+                              capture_output=True, text=True, timeout=timeout, check=True)
+
+
+def screenshot(page: Path, out: Path, size=(1000, 700), wait_ms: int = 6000) -> np.ndarray:
+    """Screenshot of ``page`` after ``wait_ms`` of loading (scripts and WebGL included), as an
+    (H, W, 3) uint8 array; also saved to ``out``."""
+    from PIL import Image
+
+    _run(page, [f"--window-size={size[0]},{size[1]}", f"--timeout={wait_ms}", f"--screenshot={out}"])
+    return np.asarray(Image.open(out).convert("RGB"))
+
+
+def dump_dom(page: Path, budget_ms: int = 6000) -> str:
+    """The page's DOM serialized after its scripts ran (virtual time ``budget_ms``)."""
+    return _run(page, [f"--virtual-time-budget={budget_ms}", "--dump-dom"]).stdout
+
+
+def without_scripts(dom: str) -> str:
+    """The DOM text with <script> and <style> elements removed: what the page built, not the
+    data it carried."""
+    return re.sub(r"<(script|style)\b.*?</\1>", "", dom, flags=re.S | re.I)
+
+
+def visible_text(dom: str) -> str:
+    """The text content of the DOM (tags removed, entities unescaped, whitespace collapsed)."""
+    import html
+
+    text = re.sub(r"<[^>]+>", " ", without_scripts(dom))
+    return re.sub(r"\s+", " ", html.unescape(text))

@@ -1,0 +1,101 @@
+"""Meshcat: the live views attached to today's loops change nothing in the run and draw it;
+replay.html holds the recorded animation and, in headless Chromium, draws the robot."""
+
+import base64
+import re
+
+import numpy as np
+import pytest
+from pydrake.geometry import Meshcat
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_vs.loop_hooks import views_attached
+from drake_vs.meshcat_view import write_replay
+from drake_vs.scenario import load_scenario, scenario_with
+from drake_vs.simulation import simulate
+from drake_vs.views import RunViews
+
+from headless_chromium import dump_dom, screenshot, without_scripts
+
+LINKS = [f"puma_link{i}" for i in range(1, 7)]
+
+
+@pytest.fixture(scope="module")
+def arm_run():
+    return simulate(scenario_with(load_scenario("puma_eye_in_hand"), **{"simulation.duration": 0.4}))
+
+
+def commands(page: str) -> bytes:
+    """The Meshcat commands a StaticHtml page carries (base64 msgpack data URIs), decoded."""
+    return b"".join(base64.b64decode(m) for m in re.findall(r'fetch\("data:application/octet-binary;base64,([^"]+)"\)', page))
+
+
+def test_live_views_change_nothing_and_draw_the_free_camera():
+    scenario = scenario_with(load_scenario("tutorial4pts"), **{"simulation.duration": 1.0})
+    plain = simulate(scenario)
+    views = RunViews(scenario, meshcat=True)
+    assert views.url.startswith("http://")
+    with views.attached():
+        viewed = simulate(scenario)
+    views.close()
+    assert viewed.loop.diagram.HasSubsystemNamed("camera_overlay")
+    assert not plain.loop.diagram.HasSubsystemNamed("camera_overlay")
+    np.testing.assert_array_equal(viewed.log.features, plain.log.features)
+    np.testing.assert_array_equal(viewed.log.pose_WC, plain.log.pose_WC)
+    assert viewed.summary.integrator_steps == plain.summary.integrator_steps
+    for path in ("camera", "camera/frustum", "target/point0", "rays/ray3", "path"):
+        assert views.meshcat.HasPath(f"/drake_vs/{path}"), path
+    # One path vertex per controller sample, at the camera's logged positions.
+    np.testing.assert_allclose(np.array(views.overlay._path), plain.log.pose_WC[:, 4:], atol=1e-12)
+
+
+def test_live_views_show_the_robot_through_meshcat_visualizer(arm_run):
+    scenario = arm_run.scenario
+    views = RunViews(scenario, meshcat=True, realtime=True)
+    made = []
+    with views_attached(views.extend, lambda simulator, loop: (views.configure(simulator, loop), made.append(simulator))):
+        simulate(scenario)
+    assert made and made[0].get_target_realtime_rate() == 1.0
+    for link in LINKS:
+        assert views.meshcat.HasPath(f"/drake/visualizer/puma560/{link}"), link
+    assert views.meshcat.HasPath("/drake_vs/camera/frustum")
+
+
+def test_hooks_are_removed_after_the_block_even_on_error():
+    original = DiagramBuilder.Build
+    with pytest.raises(RuntimeError, match="boom"):
+        with views_attached(lambda builder: None):
+            assert DiagramBuilder.Build is not original
+            raise RuntimeError("boom")
+    assert DiagramBuilder.Build is original
+    import drake_vs.simulation as simulation
+
+    assert simulation.make_simulator.__module__ == "drake_vs.simulation"
+
+
+def test_replay_page_holds_the_recorded_run(tmp_path, arm_run):
+    path = write_replay(arm_run, tmp_path / "replay.html")
+    page = path.read_text()
+    assert page.startswith("<!DOCTYPE html>") or page.lstrip().startswith("<")
+    # Nothing loaded from the network: no external script, style or image (the viewer's
+    # JavaScript, three.js included, is inlined).
+    assert not re.search(r'<(script|link|img)[^>]+(src|href)="https?://', page)
+    data = commands(page)
+    assert b"set_animation" in data
+    for name in [b"/drake_vs/camera", b"/drake_vs/rays/ray0", *(f"/{link}".encode() for link in LINKS)]:
+        assert name in data, name
+
+
+def test_replay_renders_the_robot_in_headless_chromium(tmp_path, arm_run):
+    replay = write_replay(arm_run, tmp_path / "replay.html")
+    empty = tmp_path / "empty.html"
+    empty.write_text(Meshcat().StaticHtml())
+    shot = screenshot(replay, tmp_path / "replay.png")
+    blank = screenshot(empty, tmp_path / "empty.png")
+    assert shot.reshape(-1, 3).std(axis=0).max() > 5, "the screenshot is uniform"
+    changed = np.abs(shot.astype(int) - blank.astype(int)).max(axis=2) > 30
+    assert changed.mean() > 0.01, f"only {changed.mean():.2%} of the pixels differ from an empty Meshcat"
+    # The viewer's scene tree (its GUI, built by the page's JavaScript) lists the robot's links.
+    titles = re.findall(r'<li class="title">([^<]+)</li>', without_scripts(dump_dom(replay)))
+    for name in [*LINKS, "drake_vs", "camera", "rays"]:
+        assert name in titles, f"{name} not in the scene tree"
