@@ -1,6 +1,7 @@
 """The ``drake-vs`` command line.
 
-    drake-vs simulate [SCENARIO] [--out DIR]     run a scenario (default: the shipped default)
+    drake-vs simulate [SCENARIO] [--out DIR] [--meshcat] [--realtime] [--quiet]
+                                                 run a scenario (default: the shipped default)
     drake-vs graph SCENARIO [--out FILE]         export the diagram graph (DOT, SVG, PNG)
     drake-vs diagrams [--out DIR]                regenerate the graphs of all shipped scenarios
     drake-vs analyze SCENARIO [--out DIR]        stability report (local, linearized, Lyapunov, region of attraction)
@@ -27,6 +28,11 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"scenario file or shipped name (default: {DEFAULT_SCENARIO})")
     p.add_argument("--out", type=Path, default=None, help="results folder (default: results/<scenario name>)")
     p.add_argument("--no-plot", action="store_true", help="skip plot.png")
+    # --- views (drake_vs.views): live Meshcat, real-time pacing, progress bar ---
+    p.add_argument("--meshcat", action="store_true",
+                   help="show the run live in Meshcat (prints its URL): robot, target, camera frustum, rays, path")
+    p.add_argument("--realtime", action="store_true", help="pace the simulation at real time (target realtime rate 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
     p = sub.add_parser("graph", help="export the diagram of a scenario as Graphviz DOT (and SVG/PNG)")
     p.add_argument("scenario")
@@ -48,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--depth-modes", default="current,desired,mean", help="comma-separated depth modes to sweep")
     p.add_argument("--tolerance", type=float, default=None, help="sweep stop tolerance (default: the scenario's)")
     p.add_argument("--processes", type=int, default=None, help="sweep processes (default: all cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
     args = parser.parse_args(argv)
     from drake_vs.scenario import ScenarioError
@@ -61,13 +68,22 @@ def main(argv: list[str] | None = None) -> int:
 
 def _simulate(args) -> int:
     from drake_vs.outputs import format_summary, write_results
+    from drake_vs.scenario import load_scenario
     from drake_vs.simulation import simulate
+    from drake_vs.views import RunViews
 
-    result = simulate(args.scenario)
+    scenario = load_scenario(args.scenario)
+    views = RunViews(scenario, meshcat=args.meshcat, realtime=args.realtime, quiet=args.quiet)
+    if views.url:
+        print(f"meshcat    {views.url}  (live while the run goes; replay.html keeps it)", flush=True)
+    with views.attached():
+        result = simulate(scenario)
+    views.close()
     out = args.out if args.out is not None else Path("results") / result.scenario.name
     written = write_results(result, out, plot=not args.no_plot)
     print(format_summary(result))
     print(f"wrote      {', '.join(str(p) for p in written)}")
+    print(f"open       {out / 'index.html'}")
     return 0
 
 
@@ -112,9 +128,14 @@ def _analyze(args) -> int:
         rolls_deg=tuple(np.linspace(0.0, 180.0, args.rolls)), depth_ratios=tuple(np.linspace(0.6, 1.8, args.depths)),
         random_samples=args.samples, seed=args.seed, depth_modes=tuple(args.depth_modes.split(",")),
         stop_tolerance=args.tolerance)
-    report = analyze(scenario, spec, processes=args.processes, progress=sys.stderr)
+    from drake_vs.progress import CountingStream, on_terminal
+    from drake_vs.report_pages import write_stability_page
+
+    progress = CountingStream("region sweep") if on_terminal() and not args.quiet else None
+    report = analyze(scenario, spec, processes=args.processes, progress=progress)
     out = args.out if args.out is not None else Path("results") / scenario.name / "stability"
     written = write_report(report, out)
+    written.append(write_stability_page(report, out, written))
     print(report.markdown())
     print(f"wrote {', '.join(str(p) for p in written)}")
     return 0

@@ -1,4 +1,4 @@
-"""Write a run's results folder: log.csv, summary.json, plot.png."""
+"""Write a run's results folder: log.csv, summary.json, plot.png, replay.html, index.html."""
 
 from __future__ import annotations
 
@@ -8,8 +8,11 @@ from drake_vs.plotting import plot_joints, plot_run
 from drake_vs.simulation import SimulationResult
 
 
-def write_results(result: SimulationResult, out: Path, plot: bool = True) -> list[Path]:
-    """Write the results of a run into folder ``out`` (created); returns the files written."""
+def write_results(result: SimulationResult, out: Path, plot: bool = True, replay: bool = True,
+                  page: bool = True) -> list[Path]:
+    """Write the results of a run into folder ``out`` (created); returns the files written:
+    log.csv, summary.json, the plots (``plot``), replay.html (``replay``: the run in Meshcat,
+    offline) and index.html (``page``: one page with all of it)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -29,6 +32,14 @@ def write_results(result: SimulationResult, out: Path, plot: bool = True) -> lis
         from drake_vs.camera_frames import save_camera_frames
 
         written += save_camera_frames(result, out)
+    if replay:  # drake_vs.meshcat_view
+        from drake_vs.meshcat_view import write_replay
+
+        written.append(write_replay(result, out / "replay.html"))
+    if page:  # drake_vs.report_pages
+        from drake_vs.report_pages import write_run_page
+
+        written.append(write_run_page(result, out, written))
     return written
 
 

@@ -1,0 +1,149 @@
+"""``index.html`` of a results folder: one page with everything a run (or an analysis) wrote.
+
+* :func:`write_run_page` -- ``simulate``: the summary (verdict, times, errors, cost), a link
+  to ``replay.html``, the plots and camera frames inline, the diagram's graph (SVG), the files.
+* :func:`write_stability_page` -- ``analyze``: each part of the report as a table, the region
+  of attraction's counts, the figures.
+
+Both build a :class:`drake_vs.html_page.Page`, which embeds every image: the page opens
+offline and stays whole when moved.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+from drake_vs.html_page import Page, Section
+
+RUN_FIGURES = (("plot.png", "features, scene, camera path, twist and errors"),
+               ("joints.png", "joint positions, velocities and torques"))
+
+
+def write_run_page(result, out: Path, written=()) -> Path:
+    """Write ``out/index.html`` for a simulate run (``result`` a SimulationResult); the
+    figures and files are those in ``out`` (``written`` lists them in order, optionally)."""
+    out = Path(out)
+    s = result.summary
+    page = Page(f"{s.scenario}: {s.verdict}", subtitle=s.reason)
+    _summary_section(page.section("Summary"), result)
+    replay = out / "replay.html"
+    if replay.exists():
+        page.section("Replay").link("replay.html", "replay.html",
+                                    "the run in 3-D (Meshcat): robot, target, camera frustum, rays and path; offline")
+    figures = [(out / name, caption) for name, caption in RUN_FIGURES if (out / name).exists()]
+    if figures:
+        section = page.section("Plots")
+        for path, caption in figures:
+            section.figure(path, f"{path.name}: {caption}")
+    frames = sorted(out.glob("frame_*.png"), key=_frame_order)
+    if frames:
+        section = page.section("Camera frames", "what the camera saw: o detected dots, + desired features")
+        for path in frames:
+            section.figure(path, path.stem.replace("frame_", ""), width=420)
+    _diagram_section(page.section("Diagram", "the Drake Diagram that ran (GetGraphvizString)"), result.loop.diagram)
+    files = [Path(p) for p in written] or sorted(p for p in out.iterdir() if p.is_file())
+    page.section("Files").table(["file", "size"], [[p.name, _size(p)] for p in files if p.exists()])
+    return page.write(out / "index.html")
+
+
+def _summary_section(section: Section, result) -> None:
+    s = result.summary
+    rows = {
+        "scenario": s.scenario,
+        "scenario file": str(result.scenario.source),
+        "verdict": s.verdict,
+        "reason": s.reason,
+        "stopped at t (s)": s.final_time,
+        "||s - s*|| < 1e-3 at t (s)": s.time_error_below_1e_3,
+        "||s - s*|| < 1e-6 at t (s)": s.time_error_below_1e_6,
+        "final ||s - s*||": s.final_error_norm,
+        "final translation error (m)": s.final_translation_error,
+        "final rotation error (rad)": s.final_rotation_error,
+        "wall time (s)": s.wall_time,
+        "integrator steps": s.integrator_steps,
+        "log rows": s.rows,
+        "integrator": f"{s.integrator} (accuracy {s.accuracy:g})",
+        "controller period (s)": s.controller_period,
+        "depth mode": s.depth_mode,
+    }
+    section.key_values(rows, classes={"verdict": "ok" if s.converged else "bad"})
+    if s.extra:
+        section.key_values({k.replace("_", " "): v for k, v in s.extra.items()}, title="Robot")
+
+
+def _diagram_section(section: Section, diagram) -> None:
+    from drake_vs.graph import normalized_graphviz
+
+    dot_text = normalized_graphviz(diagram)
+    dot = shutil.which("dot")
+    if dot is None:
+        section.text("Graphviz's dot is not installed (apt-get install graphviz): the graph as DOT text.")
+        section.pre(dot_text)
+        return
+    svg = subprocess.run([dot, "-Tsvg"], input=dot_text, capture_output=True, text=True, check=True).stdout
+    section.svg(svg, f"{diagram.get_name()}: {len(diagram.GetSystems())} systems")
+
+
+def _frame_order(path: Path):
+    order = {"frame_start": 0, "frame_middle": 1, "frame_end": 2}
+    return order.get(path.stem, 3), path.name
+
+
+def _size(path: Path) -> str:
+    n = path.stat().st_size
+    return f"{n / 1e6:.1f} MB" if n >= 1e6 else f"{n / 1e3:.1f} kB"
+
+
+# ---------------------------------------------------------------------------- analyze
+
+STABILITY_FIGURES = (("eigenvalues.png", "closed-loop eigenvalues at the goal"),
+                     ("lyapunov.png", "V = ||e||^2 / 2 and its rate along the run"),
+                     ("region.png", "region of attraction: how each initial pose ended"))
+
+
+def write_stability_page(report, out: Path, written=()) -> Path:
+    """Write ``out/index.html`` for ``drake-vs analyze`` (``report`` a StabilityReport)."""
+    out = Path(out)
+    data = report.to_json_dict()
+    local = data["local"]
+    page = Page(f"Stability of {data['scenario']}",
+                subtitle=f"depth mode {data['depth_mode']}, gain {data['gain']:g} 1/s, period {data['period']:g} s")
+    overview = {"local conditions": local["verdict"], "run": data["lyapunov"]["run_verdict"],
+                "V decreasing along the run": data["lyapunov"]["decreasing_everywhere"]}
+    for key in ("continuous_linearization", "sampled_linearization", "arm_linearization"):
+        if key in data:
+            overview[f"{key.replace('_', ' ')}: stable"] = data[key]["stable"]
+    page.section("Summary").key_values(overview)
+    for key, title in (("local", "Local conditions at the goal"),
+                       ("continuous_linearization", "Continuous closed loop linearized at the goal"),
+                       ("sampled_linearization", "Sampled loop (one-period map)"),
+                       ("arm_linearization", "Arm-level linearization"),
+                       ("lyapunov", "Lyapunov function along the run")):
+        if key in data:
+            page.section(title).key_values({k.replace("_", " "): _compact(v) for k, v in data[key].items()})
+    region = getattr(report, "region", None)
+    if region is not None:
+        section = page.section("Region of attraction",
+                               f"{len(region.records)} runs on {region.processes} processes in {region.wall_time:.1f} s")
+        rows = [[mode, f"{100 * region.fraction_converged(mode):.1f}%",
+                 ", ".join(f"{k} {v}" for k, v in region.counts(mode).items())] for mode in region.spec.depth_modes]
+        section.table(["depth mode", "converged", "classes"], rows)
+    figures = [(out / name, caption) for name, caption in STABILITY_FIGURES if (out / name).exists()]
+    if figures:
+        section = page.section("Figures")
+        for path, caption in figures:
+            section.figure(path, f"{path.name}: {caption}")
+    files = [Path(p) for p in written] or sorted(p for p in out.iterdir() if p.is_file())
+    page.section("Files").table(["file", "size"], [[p.name, _size(p)] for p in files if p.exists()])
+    return page.write(out / "index.html")
+
+
+def _compact(value):
+    """Complex pairs [re, im] as 'a+bj'; long lists shortened."""
+    if isinstance(value, list) and value and all(isinstance(v, list) and len(v) == 2 for v in value):
+        value = [f"{re:.4g}" + (f"{im:+.3g}j" if abs(im) > 1e-9 else "") for re, im in value]
+    if isinstance(value, list) and len(value) > 12:
+        value = value[:12] + [f"... ({len(value)} in all)"]
+    return value
