@@ -84,6 +84,7 @@ def _simulate(args) -> int:
     print(format_summary(result))
     print(f"wrote      {', '.join(str(p) for p in written)}")
     print(f"open       {out / 'index.html'}")
+    views.hold()
     return 0
 
 

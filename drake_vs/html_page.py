@@ -35,6 +35,7 @@ td.num { text-align: right; font-variant-numeric: tabular-nums; }
 figure { margin: 0.8em 0; display: inline-block; max-width: 100%; vertical-align: top; }
 figure img { max-width: 100%; border: 1px solid #e0e0e0; } figcaption { color: #555; font-size: 0.9em; }
 .svg { max-width: 100%; overflow: auto; border: 1px solid #e0e0e0; }
+.svg svg { max-width: 100%; height: auto; }
 pre { background: #f7f7f7; padding: 0.6em; overflow: auto; font-size: 0.85em; }
 .ok { color: #137333; font-weight: 600; } .bad { color: #b3261e; font-weight: 600; }
 """
@@ -45,7 +46,7 @@ _MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg", ".gif
 
 def format_value(value) -> str:
     """A cell's text: floats with 4 significant digits (or exponent), None as a dash, lists
-    joined, everything else as ``str``."""
+    joined (empty: "none"), everything else as ``str``."""
     if value is None:
         return "\u2014"
     if isinstance(value, bool):
@@ -55,7 +56,7 @@ def format_value(value) -> str:
             return str(value)
         return f"{value:.4g}"
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(format_value(v) for v in value) + "]"
+        return "[" + ", ".join(format_value(v) for v in value) + "]" if value else "none"
     return str(value)
 
 

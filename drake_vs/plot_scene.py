@@ -1,5 +1,6 @@
 """The 3-D panels of plot.png: the scene (camera path, start and end camera frames, the end
-frustum, the target) and a close-up of the camera's path.
+frustum, the target) and a close-up of the camera's path (of the target's, when the target
+is what moves: eye-to-hand).
 
 Both keep an equal scale on the three axes (metres in the world frame W) so frames and
 distances look as they are.  The scene panel's box is fitted to its contents axis by axis
@@ -44,7 +45,8 @@ def draw_scene(ax, log: RunLog, intrinsics: CameraIntrinsics) -> np.ndarray:
         width_at_depth = float(np.ptp(frustum_corners_C(intrinsics, 1.0)[:, 0]))
         target_width = float(np.ptp(log.p_OP, axis=0).max()) or 0.1 * size
         _draw_frustum(ax, log.pose_WC[-1], intrinsics, min(depth, 0.6 * target_width / width_at_depth))
-    for k, label in ((0, "start"), (-1, "end")):
+    camera_fixed = np.ptp(log.pose_WC, axis=0).max() < 1e-9
+    for k, label in (((0, "camera (fixed)"),) if camera_fixed else ((0, "start"), (-1, "end"))):
         _draw_frame(ax, log.pose_WC[k], 0.12 * size, label)
     _fit_box(ax, points, tight=True)
     _look_face_on(ax, points)
@@ -54,30 +56,40 @@ def draw_scene(ax, log: RunLog, intrinsics: CameraIntrinsics) -> np.ndarray:
 
 
 def draw_camera_path(ax, log: RunLog) -> np.ndarray:
-    """The camera path coloured by time, start and end frames, the optical axis along the
-    way, and the rays from the end pose towards the target points (cut at the box, with the
-    distance written).  Returns the points the box was fitted to."""
-    p = log.pose_WC[:, 4:]
+    """The path of what moves (the camera; the target when it moves more, as in eye-to-hand)
+    coloured by time, its start and end frames, the optical axis along the way (camera), and
+    the rays from the end pose towards the other end (cut at the box, with the distance
+    written).  Returns the points the box was fitted to."""
+    target_moves = np.ptp(log.pose_WO[:, 4:], axis=0).max() > np.ptp(log.pose_WC[:, 4:], axis=0).max()
+    poses = log.pose_WO if target_moves else log.pose_WC
+    p = poses[:, 4:]
     radius = 0.5 * max(float(np.ptp(p, axis=0).max()), 1e-3)
     ax.plot(*p.T, color=PATH_COLOR, lw=1.0, alpha=0.6)
     points = ax.scatter(*p.T, c=log.t, cmap="viridis", s=6, depthshade=False)
     ax.figure.colorbar(points, ax=ax, shrink=0.6, pad=0.15, label="t (s)")
     for k, label in ((0, "start"), (-1, "end")):
-        _draw_frame(ax, log.pose_WC[k], 0.5 * radius, label)
-    for k in np.linspace(0, len(log.t) - 1, min(8, len(log.t))).astype(int)[1:-1]:
-        origin, tips = frame_axes(log.pose_WC[k], 0.3 * radius)
-        ax.plot(*np.c_[origin, tips[2]], color=AXIS_COLORS[2], lw=0.8, alpha=0.7)  # optical axis
-    p_WP = transform(log.pose_WO[-1], log.p_OP)
-    rays = p_WP - p[-1]
+        _draw_frame(ax, poses[k], 0.5 * radius, label)
+    if not target_moves:
+        for k in np.linspace(0, len(log.t) - 1, min(8, len(log.t))).astype(int)[1:-1]:
+            origin, tips = frame_axes(poses[k], 0.3 * radius)
+            ax.plot(*np.c_[origin, tips[2]], color=AXIS_COLORS[2], lw=0.8, alpha=0.7)  # optical axis
+    if target_moves:  # from the object's points to the fixed camera
+        ends, origins = np.tile(log.pose_WC[-1, 4:], (log.num_points, 1)), transform(log.pose_WO[-1], log.p_OP)
+        ax.scatter(*origins.T, color="k", marker="s", s=10, depthshade=False)
+    else:  # from the camera to the target's points
+        ends, origins = transform(log.pose_WO[-1], log.p_OP), np.tile(p[-1], (log.num_points, 1))
+    rays = ends - origins
     distance = np.linalg.norm(rays, axis=1)
     reach = np.minimum(distance, 0.8 * radius)[:, None] * rays / np.maximum(distance, 1e-12)[:, None]
-    for tip in p[-1] + reach:
-        ax.plot(*np.c_[p[-1], tip], color="gray", ls="--", lw=0.8)
-    ax.text(*(p[-1] + reach.mean(axis=0)), f"to target\n{distance.mean():.2f} m", fontsize=7, color="dimgray")
+    for origin, tip in zip(origins, origins + reach):
+        ax.plot(*np.c_[origin, tip], color="gray", ls="--", lw=0.8)
+    other = "camera" if target_moves else "target"
+    ax.text(*(origins + reach).mean(axis=0), f"to {other}\n{distance.mean():.2f} m", fontsize=7, color="dimgray")
     box = np.vstack([p, p - 0.2 * radius, p + 0.2 * radius])
     _fit_box(ax, box, tight=False, zoom=1.15)
-    _look_face_on(ax, np.vstack([p, p[-1] + reach]))
-    ax.set_title(f"camera path, close-up ({2 * radius * 100:.3g} cm across)", fontsize=10)
+    _look_face_on(ax, np.vstack([p, origins + reach]))
+    what = "target path (the camera is fixed)" if target_moves else "camera path"
+    ax.set_title(f"{what}, close-up ({2 * radius * 100:.3g} cm across)", fontsize=10)
     return box
 
 

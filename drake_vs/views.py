@@ -75,3 +75,13 @@ class RunViews:
 
     def close(self) -> None:
         self.bar.close()
+
+    def hold(self, stdin=None) -> None:
+        """Keep the live Meshcat up until Enter is pressed, when the run is interactive (a
+        terminal on stdin); otherwise return at once (the server ends with the process)."""
+        import sys
+
+        stdin = sys.stdin if stdin is None else stdin
+        if self.meshcat is not None and getattr(stdin, "isatty", lambda: False)():
+            print(f"meshcat    still serving {self.url}; press Enter to exit", flush=True)
+            stdin.readline()

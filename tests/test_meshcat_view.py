@@ -99,3 +99,22 @@ def test_replay_renders_the_robot_in_headless_chromium(tmp_path, arm_run):
     titles = re.findall(r'<li class="title">([^<]+)</li>', without_scripts(dump_dom(replay)))
     for name in [*LINKS, "drake_vs", "camera", "rays"]:
         assert name in titles, f"{name} not in the scene tree"
+
+
+@pytest.mark.parametrize("name, valid_from", [("moving_target", "point_camera"), ("puma_dynamic_vs", "point_camera"),
+                                              ("puma_rendered", "feature_extractor")])
+def test_views_attach_to_every_kind_of_loop(name, valid_from):
+    from drake_vs.simulation import build_loop
+
+    scenario = load_scenario(name)
+    views = RunViews(scenario, meshcat=True)
+    with views.attached():
+        loop = build_loop(scenario)
+    diagram = loop.diagram
+    assert diagram.HasSubsystemNamed("camera_overlay")
+    graph = diagram.GetGraphvizString()
+    overlay = diagram.GetSubsystemByName("camera_overlay")
+    context = diagram.CreateDefaultContext()
+    valid = overlay.GetInputPort("feature_valid").Eval(overlay.GetMyContextFromRoot(context))
+    assert valid.shape == (len(loop.point_camera.p_OP),) and valid_from in graph
+    assert diagram.HasSubsystemNamed("meshcat_visualizer(visualizer)") == (scenario.robot is not None)

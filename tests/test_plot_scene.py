@@ -104,3 +104,17 @@ def test_plot_run_writes_the_five_panels(tmp_path):
 
     image = np.asarray(Image.open(tmp_path / "plot.png").convert("L"))
     assert image.shape == (1000, 1800) and image.std() > 10
+
+
+def test_close_up_follows_the_target_when_it_is_what_moves():
+    log = demo_like_log()
+    fixed = log.pose_WC[-1].copy()
+    moving = log.pose_WC.copy()
+    log.pose_WO, log.pose_WC = moving, np.tile(fixed, (len(log.t), 1))  # eye-to-hand: the object moves
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    draw_camera_path(ax, log)
+    fig.canvas.draw()
+    assert ax.get_title().startswith("target path")
+    assert extent_fraction(ax, moving[:, 4:]) > 0.4
+    plt.close(fig)

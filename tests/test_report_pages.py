@@ -48,7 +48,7 @@ def test_page_escapes_text_and_embeds_images_byte_for_byte(tmp_path):
 
 def test_format_value():
     assert format_value(1234567.0) == "1.235e+06"
-    assert format_value([1.0, None, "a"]) == "[1, \u2014, a]"
+    assert format_value([1.0, None, "a"]) == "[1, \u2014, a]" and format_value([]) == "none"
     assert format_value(float("nan")) == "nan"
 
 
