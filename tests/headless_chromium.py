@@ -39,16 +39,18 @@ def _run(page: Path, extra: list[str], timeout: float = 120) -> subprocess.Compl
                               capture_output=True, text=True, timeout=timeout, check=True)
 
 
-def screenshot(page: Path, out: Path, size=(1000, 700), wait_ms: int = 6000) -> np.ndarray:
-    """Screenshot of ``page`` after ``wait_ms`` of loading (scripts and WebGL included), as an
-    (H, W, 3) uint8 array; also saved to ``out``."""
+def screenshot(page: Path, out: Path, size=(1000, 700), budget_ms: int = 1500) -> np.ndarray:
+    """Screenshot of ``page`` after ``budget_ms`` of *virtual* time (scripts, data fetches and
+    WebGL frames included), as an (H, W, 3) uint8 array; also saved to ``out``.  Virtual time
+    makes it independent of the machine's load: a wall-clock ``--timeout`` took the picture
+    before Meshcat had drawn anything on a loaded machine."""
     from PIL import Image
 
-    _run(page, [f"--window-size={size[0]},{size[1]}", f"--timeout={wait_ms}", f"--screenshot={out}"])
+    _run(page, [f"--window-size={size[0]},{size[1]}", f"--virtual-time-budget={budget_ms}", f"--screenshot={out}"])
     return np.asarray(Image.open(out).convert("RGB"))
 
 
-def dump_dom(page: Path, budget_ms: int = 6000) -> str:
+def dump_dom(page: Path, budget_ms: int = 3000) -> str:
     """The page's DOM serialized after its scripts ran (virtual time ``budget_ms``)."""
     return _run(page, [f"--virtual-time-budget={budget_ms}", "--dump-dom"]).stdout
 

@@ -69,11 +69,11 @@ def test_run_page_holds_summary_plots_diagram_and_replay_link(run_folder):
 
 def test_run_page_renders_in_headless_chromium(run_folder, tmp_path):
     out, result, _ = run_folder
-    shot = screenshot(out / "index.html", tmp_path / "index.png", size=(1200, 1600), wait_ms=3000)
+    shot = screenshot(out / "index.html", tmp_path / "index.png", size=(1200, 1600), budget_ms=1000)
     gray = shot.mean(axis=2)
     assert gray.std() > 20, "the page rendered blank"
     assert (gray < 100).mean() > 0.005  # text and plot lines
-    text = visible_text(dump_dom(out / "index.html", budget_ms=2000))
+    text = visible_text(dump_dom(out / "index.html", budget_ms=1000))
     s = result.summary
     for value in (f"{s.scenario}: {s.verdict}", format_value(s.final_time), format_value(s.final_translation_error),
                   format_value(s.integrator_steps)):
