@@ -2,6 +2,7 @@
 changes nothing in the run; `drake-vs simulate --meshcat` prints Meshcat's URL."""
 
 import io
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -35,12 +36,14 @@ def test_progress_bar_follows_the_run_on_a_terminal_only():
 
 
 def test_cli_meshcat_prints_the_url_and_keeps_stdout_for_the_summary(tmp_path, capsys):
-    assert main(["simulate", "rot90z", "--meshcat", "--out", str(tmp_path)]) == 0
+    short = tmp_path / "short.yaml"
+    short.write_text(Path(load_scenario("tutorial4pts").source).read_text().replace("duration: 30.0", "duration: 2.0"))
+    assert main(["simulate", str(short), "--meshcat", "--out", str(tmp_path)]) == 0
     captured = capsys.readouterr()
     lines = captured.out.splitlines()
     assert lines[0].startswith("meshcat    http://localhost:")
     assert any(line.startswith("verdict    ") for line in lines)
-    assert "simulate rot90z" not in captured.err  # stderr is not a terminal here: no bar
+    assert "simulate tutorial4pts" not in captured.err  # stderr is not a terminal here: no bar
     assert (tmp_path / "replay.html").stat().st_size > 1e6 and (tmp_path / "index.html").is_file()
 
 
