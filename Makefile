@@ -3,7 +3,7 @@
 #
 #   make demo         the default demo (Puma 560, rendered camera) -> results/puma_rendered/
 #   make test         the test suite (what .ci/run runs)
-#   make test-slow    the slow test: the wheel built, installed in a fresh venv and run (~30 s)
+#   make test-slow    the slow test: the wheel built, installed in a fresh venv and run (1-3 min)
 #   make wheel        dist/drake_vs-*.whl
 #   make venv         just the environment
 #

@@ -2,7 +2,7 @@
 and run from outside the checkout, a rendered arm scenario (which needs the URDF and the
 target SDF) runs and writes its results.
 
-Slow (about a minute: two wheel builds in isolated build environments, a venv): it runs with
+Slow (46 s of CPU, 1 to 3 min: two wheel builds in isolated build environments, a venv): it runs with
 ``make test-slow`` (``DRAKE_VS_SLOW_TESTS=1``), as ``.ci/run`` does.  The fresh venv gets
 drake and the other dependencies from this environment through a ``.pth`` file (nothing is
 downloaded again); the package itself comes only from the wheel.
@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 pytestmark = pytest.mark.skipif(os.environ.get("DRAKE_VS_SLOW_TESTS") != "1",
-                                reason="slow (~1 min): run with `make test-slow`")
+                                reason="slow (1-3 min): run with `make test-slow`")
 
 ROOT = Path(__file__).resolve().parents[1]
 
