@@ -1,6 +1,7 @@
 """The ``drake-vs`` command line.
 
-    drake-vs simulate [SCENARIO] [--out DIR]     run a scenario (default: the shipped default)
+    drake-vs simulate [SCENARIO] [--out DIR] [--meshcat] [--realtime] [--quiet]
+                                                 run a scenario (default: the shipped default)
     drake-vs graph SCENARIO [--out FILE]         export the diagram graph (DOT, SVG, PNG)
     drake-vs diagrams [--out DIR]                regenerate the graphs of all shipped scenarios
     drake-vs analyze SCENARIO [--out DIR]        stability report (local, linearized, Lyapunov, region of attraction)
@@ -36,6 +37,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-plot", action="store_true", help="skip plot.png")
     p.add_argument("--wall-time-limit", type=_positive_seconds, default=None, metavar="SECONDS",
                    help="stop the run (verdict interrupted, results written) after this much wall time")
+    # --- views (drake_vs.views): live Meshcat, real-time pacing, progress bar ---
+    p.add_argument("--meshcat", action="store_true",
+                   help="show the run live in Meshcat (prints its URL): robot, target, camera frustum, rays, path")
+    p.add_argument("--realtime", action="store_true", help="pace the simulation at real time (target realtime rate 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
     p = sub.add_parser("graph", help="export the diagram of a scenario as Graphviz DOT (and SVG/PNG)")
     p.add_argument("scenario")
@@ -61,6 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tolerance", type=_number(1e-15, 0.1), default=None,
                    help="sweep stop tolerance in [1e-15, 0.1] (default: the scenario's)")
     p.add_argument("--processes", type=_whole(1, 256), default=None, help="sweep processes (default: all cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
     args = parser.parse_args(argv)
     try:
@@ -133,13 +140,21 @@ def _simulate(args) -> int:
     from drake_vs.scenario import load_scenario
     from drake_vs.simulation import simulate
     from drake_vs.verdicts import Verdict
+    from drake_vs.views import RunViews
 
     scenario = load_scenario(args.scenario)
     out = results_folder(args.out, scenario.name)  # checked before the run, not after it
-    result = simulate(scenario, wall_time_limit=args.wall_time_limit)
+    views = RunViews(scenario, meshcat=args.meshcat, realtime=args.realtime, quiet=args.quiet)
+    if views.url:
+        print(f"meshcat    {views.url}  (live while the run goes; replay.html keeps it)", flush=True)
+    with views.attached():
+        result = simulate(scenario, wall_time_limit=args.wall_time_limit)
+    views.close()
     written = write_results(result, out, plot=not args.no_plot)
     print(format_summary(result))
     print(f"wrote      {', '.join(str(p) for p in written)}")
+    print(f"open       {out / 'index.html'}")
+    views.hold()
     return 130 if result.summary.verdict == Verdict.INTERRUPTED.value else 0
 
 
@@ -179,6 +194,8 @@ def _analyze(args) -> int:
     from drake_vs.analysis.region import SweepSpec
     from drake_vs.analysis.report import analyze, write_report
     from drake_vs.output_paths import results_folder
+    from drake_vs.progress import CountingStream, on_terminal
+    from drake_vs.report_pages import write_stability_page
     from drake_vs.scenario import ScenarioError, load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -193,8 +210,10 @@ def _analyze(args) -> int:
                                 f"min on one process) and the bound is {MAX_SWEEP_RUNS}; lower --rolls, --depths, "
                                 "--samples or the number of --depth-modes")
     out = results_folder(args.out, scenario.name, "stability")
-    report = analyze(scenario, spec, processes=args.processes, progress=sys.stderr)
+    progress = CountingStream("region sweep") if on_terminal() and not args.quiet else None
+    report = analyze(scenario, spec, processes=args.processes, progress=progress)
     written = write_report(report, out)
+    written.append(write_stability_page(report, out, written))
     print(report.markdown())
     print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
