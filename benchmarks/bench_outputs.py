@@ -16,9 +16,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from _timing import pin_to_one_core
-
 from drake_vs import load_scenario, scenario_with, simulate
+
+from _timing import pin_to_one_core
 
 
 def best(fn, repeat: int) -> float:
@@ -43,14 +43,13 @@ def main() -> None:
     from drake_vs.views import RunViews
 
     scenario = scenario_with(load_scenario(args.scenario), **{"simulation.duration": args.duration,
-                                                              "simulation.stop_tolerance": 1e-300})
+                                                              "simulation.stop_tolerance": 0.0})
     result = simulate(scenario)
     t_sim = best(lambda: simulate(scenario), args.repeat)
     views = RunViews(scenario, meshcat=True)
 
     def viewed():
-        with views.attached():
-            simulate(scenario)
+        simulate(scenario, **views.hooks())
 
     t_viewed = best(viewed, args.repeat)
     out = Path(tempfile.mkdtemp(prefix="bench_outputs_"))

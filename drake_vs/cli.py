@@ -147,8 +147,7 @@ def _simulate(args) -> int:
     views = RunViews(scenario, meshcat=args.meshcat, realtime=args.realtime, quiet=args.quiet)
     if views.url:
         print(f"meshcat    {views.url}  (live while the run goes; replay.html keeps it)", flush=True)
-    with views.attached():
-        result = simulate(scenario, wall_time_limit=args.wall_time_limit)
+    result = simulate(scenario, wall_time_limit=args.wall_time_limit, **views.hooks())
     views.close()
     written = write_results(result, out, plot=not args.no_plot)
     print(format_summary(result))

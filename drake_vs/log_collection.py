@@ -77,7 +77,7 @@ def run_log(loop: Loop, root_context) -> RunLog:
         x = signals["state"]
         n = x.shape[1] // 2
         extra.update({f"q{j}": x[:, j] for j in range(n)})
-        extra.update({f"v{j}": x[:, n + j] for j in range(n)})
+        extra.update({f"qdot{j}": x[:, n + j] for j in range(n)})
     if "torque" in signals:
         extra.update({f"tau{j}": tau for j, tau in enumerate(signals["torque"].T)})
     if "valid" in signals:

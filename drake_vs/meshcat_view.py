@@ -4,9 +4,8 @@ Live (``drake-vs simulate SCENARIO --meshcat``): :func:`add_meshcat` is called o
 ``DiagramBuilder`` before ``Build``; it adds Drake's ``MeshcatVisualizer`` on the SceneGraph
 (arm loops: the robot and the target model) and a :class:`CameraOverlay` (every loop: camera
 frame and frustum, target points, rays to the features, camera path), both publishing at the
-controller's rate.  :class:`MeshcatParts` names what it connects to, so the builders can pass
-their ports directly; :func:`parts_from_builder` finds them by system name in the diagrams
-built today.
+controller's rate, connected to the loop's :class:`~drake_vs.loops.ViewPorts`, which the
+builders pass to their ``extend`` hook.
 
 Replay (every run, :func:`write_replay`): a small diagram (the same robot and target model
 when the run has an arm, and the overlay) is posed at every logged row and published into a
@@ -17,44 +16,22 @@ costs nothing during the simulation, which is why every run can afford it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_vs.intrinsics import CameraIntrinsics
+from drake_vs import puma560
+from drake_vs.arm_model import add_arm_with_frames
+from drake_vs.loops.protocol import ViewPorts
+from drake_vs.scene_geometry import transform
 from drake_vs.systems.camera_overlay import CameraOverlay
+from drake_vs.target_model import add_target, model_path, read_target_model
 
 #: Frames per second of the replay animation (Meshcat interpolates between keyframes).
 REPLAY_FPS = 30.0
-
-
-@dataclass
-class MeshcatParts:
-    """What :func:`add_meshcat` connects to, from the loop being built.
-
-    Attributes:
-        camera_pose, target_pose: output ports of pose vectors ``[q; p]`` of C and O in W.
-        p_OP: (N, 3) target points in O (m).
-        intrinsics: the camera's (for the frustum).
-        period: publish period (s): the controller's period (the log period for a continuous law).
-        frustum_depth: depth of the drawn frustum (m), e.g. the mean desired depth.
-        feature_valid: output port (N) of the features' validity, or None (all valid).
-        scene_graph: the loop's SceneGraph (arm loops), or None (free camera: no geometry).
-        point_colors: (N, 3) uint8 colours of the target points (the dots'), or None.
-    """
-
-    camera_pose: object
-    target_pose: object
-    p_OP: np.ndarray
-    intrinsics: CameraIntrinsics
-    period: float
-    frustum_depth: float
-    feature_valid: object | None = None
-    scene_graph: object | None = None
-    point_colors: np.ndarray | None = None
 
 
 def start_meshcat() -> Meshcat:
@@ -62,7 +39,7 @@ def start_meshcat() -> Meshcat:
     return Meshcat(MeshcatParams())
 
 
-def add_meshcat(builder: DiagramBuilder, parts: MeshcatParts, meshcat: Meshcat) -> CameraOverlay:
+def add_meshcat(builder: DiagramBuilder, parts: ViewPorts, meshcat: Meshcat) -> CameraOverlay:
     """Add the live Meshcat view to a loop's builder (before ``Build``): Drake's
     MeshcatVisualizer on ``parts.scene_graph`` (if any) and a CameraOverlay named
     ``camera_overlay``, both publishing every ``parts.period``.  Returns the overlay."""
@@ -77,38 +54,10 @@ def add_meshcat(builder: DiagramBuilder, parts: MeshcatParts, meshcat: Meshcat) 
     return overlay
 
 
-def _overlay(meshcat: Meshcat, parts: MeshcatParts) -> CameraOverlay:
+def _overlay(meshcat: Meshcat, parts: ViewPorts) -> CameraOverlay:
     extent = float(np.ptp(parts.p_OP, axis=0).max()) if len(parts.p_OP) > 1 else 0.1
     return CameraOverlay(meshcat, parts.p_OP, parts.intrinsics, parts.period, parts.frustum_depth,
                          point_colors=parts.point_colors, scale=max(0.25 * extent, 0.01))
-
-
-def parts_from_builder(builder: DiagramBuilder, scenario) -> MeshcatParts:
-    """The :class:`MeshcatParts` of a loop built by today's builders, found by system name
-    (``free_camera`` / ``arm_frame_poses``, ``target_pose``, ``point_camera``,
-    ``feature_extractor``, ``scene_graph``).  To be replaced by the builders passing their
-    ports (see the module docstring)."""
-    systems = {s.get_name(): s for s in builder.GetSystems()}
-    camera = systems["point_camera"]
-    if "arm_frame_poses" in systems:
-        poses = systems["arm_frame_poses"]
-        camera_pose, target_pose = poses.camera_pose_output, poses.target_pose_output
-    else:
-        camera_pose, target_pose = systems["free_camera"].camera_pose_output, systems["target_pose"].get_output_port()
-    extractor = systems.get("feature_extractor")
-    valid = extractor.valid_output if extractor is not None else camera.visible_output
-    period = scenario.controller.period if scenario.controller.period > 0 else scenario.simulation.log_period
-    return MeshcatParts(
-        camera_pose=camera_pose, target_pose=target_pose, p_OP=camera.p_OP, intrinsics=camera.intrinsics,
-        period=period, frustum_depth=_desired_depth(scenario), feature_valid=valid,
-        scene_graph=systems.get("scene_graph"),
-        point_colors=extractor.dot_colors if extractor is not None else None)
-
-
-def _desired_depth(scenario) -> float:
-    X = getattr(scenario.poses, "X_CO_desired", None)
-    z = float(X.translation[2]) if X is not None else 0.0
-    return z if z > 0 else 0.5
 
 
 # ---------------------------------------------------------------------------- replay
@@ -120,12 +69,12 @@ def write_replay(result, path: Path, meshcat: Meshcat | None = None) -> Path:
     meshcat = meshcat if meshcat is not None else start_meshcat()
     log, loop = result.log, result.loop
     builder = DiagramBuilder()
-    arm = getattr(loop, "arm", None)
+    arm = loop.robot.arm if loop.robot is not None else None
     plant, model = _add_arm_scene(builder, loop, meshcat) if arm is not None else (None, None)
-    colors = getattr(getattr(loop, "feature_extractor", None), "dot_colors", None)
+    colors = loop.rendered.extractor.dot_colors if loop.rendered is not None else None
     period = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 1.0
     depth = float(np.mean(loop.desired_depths)) if len(loop.desired_depths) else 0.5
-    parts = MeshcatParts(None, None, log.p_OP, loop.intrinsics, period, depth, point_colors=colors)
+    parts = ViewPorts(None, None, log.p_OP, loop.intrinsics, period, depth, point_colors=colors)
     overlay = builder.AddNamedSystem("camera_overlay", _overlay(meshcat, parts))
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
@@ -160,18 +109,11 @@ def _logged(log, prefix: str, n: int) -> np.ndarray | None:
 def _add_arm_scene(builder: DiagramBuilder, loop, meshcat: Meshcat):
     """The run's robot (and target model, if rendered) in a plant of its own, with a
     MeshcatVisualizer (forced publishes only).  Returns the plant."""
-    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-
-    from drake_vs.arm_model import add_arm_with_frames
-    from drake_vs import puma560
-
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    mount = loop.arm.mount
-    model, _, _ = add_arm_with_frames(plant, mount, loop.arm.joint_limits)
+    mount = loop.robot.arm.mount
+    model, _, _ = add_arm_with_frames(plant, mount, loop.robot.arm.joint_limits)
     sensor = getattr(loop.scenario, "sensor", None)
     if sensor is not None and sensor.kind == "rendered" and sensor.target_model:
-        from drake_vs.target_model import add_target, model_path, read_target_model
-
         parent = plant.world_frame() if mount.kind == "eye_in_hand" else puma560.flange_frame(plant, model)
         add_target(plant, read_target_model(model_path(sensor.target_model)), parent, mount.X_parent_O)
     plant.Finalize()
@@ -182,8 +124,6 @@ def _add_arm_scene(builder: DiagramBuilder, loop, meshcat: Meshcat):
 def _aim_camera(meshcat: Meshcat, log) -> None:
     """Point the viewer at the middle of the camera path and the target, from far enough
     back to see both (Meshcat's default view looks at the world origin)."""
-    from drake_vs.scene_geometry import transform
-
     points = np.vstack([log.pose_WC[:, 4:], transform(log.pose_WO[-1], log.p_OP)])
     centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
     size = max(float(np.ptp(points, axis=0).max()), 0.3)

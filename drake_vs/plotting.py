@@ -94,7 +94,7 @@ def plot_joints(log: RunLog, path: Path, joint_limits=None, torque_limits=None, 
     colors = plt.cm.tab10(np.arange(n) % 10)
     for j in range(n):
         axes[0].plot(log.t, np.degrees(cols[f"q{j}"]), color=colors[j], label=f"joint {j + 1}")
-        axes[1].plot(log.t, np.degrees(cols[f"v{j}"]), color=colors[j])
+        axes[1].plot(log.t, np.degrees(cols[f"qdot{j}"]), color=colors[j])
         if f"qdot_cmd{j}" in cols:
             axes[1].step(log.t, np.degrees(cols[f"qdot_cmd{j}"]), where="post", color=colors[j], ls=":", lw=0.8)
         axes[2].plot(log.t, cols[f"tau{j}"], color=colors[j])

@@ -107,6 +107,9 @@ class RunLog:
             cols[f"p_WC_{axis}"] = self.pose_WC[:, 4 + j]
         for j, axis in enumerate("wxyz"):
             cols[f"q_WC_{axis}"] = self.pose_WC[:, j]
+        clash = set(cols) & set(self.extra_columns)
+        if clash:
+            raise ValueError(f"RunLog: extra columns {sorted(clash)} would overwrite the standard ones")
         cols.update(self.extra_columns)
         return cols
 

@@ -82,7 +82,7 @@ def check_run_cost(loop: Loop) -> None:
 
 
 def simulate(scenario: Scenario | str, loop: Loop | None = None, initial_pose_WC: np.ndarray | None = None,
-             wall_time_limit: float | None = None) -> SimulationResult:
+             wall_time_limit: float | None = None, extend=None, configure=None) -> SimulationResult:
     """Build (unless ``loop`` is given), run and judge a scenario.
 
     Whatever ends the run (a verdict, the duration, Ctrl-C, SIGTERM, ``wall_time_limit``, a
@@ -96,13 +96,18 @@ def simulate(scenario: Scenario | str, loop: Loop | None = None, initial_pose_WC
             scenario's.
         wall_time_limit: stop (verdict ``interrupted``) after this many seconds of wall time
             (main thread only).
+        extend, configure: views of the run (see :class:`drake_vs.views.RunViews`):
+            ``extend(builder, ViewPorts)`` when the loop is built here, ``configure(simulator,
+            loop)`` once the simulator is made.
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     if loop is None:
-        loop = build_loop(scenario)
+        loop = build_loop(scenario, extend=extend)
     check_run_cost(loop)
     simulator = make_simulator(loop)
+    if configure is not None:
+        configure(simulator, loop)
     context = simulator.get_mutable_context()
     if initial_pose_WC is not None:
         camera = loop.free_camera.camera

@@ -1,14 +1,14 @@
 """What ``drake-vs simulate`` shows while a run goes: the live Meshcat view (``--meshcat``),
 real-time pacing (``--realtime``) and a progress bar of simulated time (stderr, terminals).
 
-:class:`RunViews` holds them and gives the two hooks the loop needs (see
-:mod:`drake_vs.loop_hooks`): :meth:`RunViews.extend` on the loop's builder before it is built
-(adds ``MeshcatVisualizer`` + ``CameraOverlay`` and ``SimulationProgress``, at the
-controller's rate) and :meth:`RunViews.configure` on its simulator (target real-time rate 1)::
+:class:`RunViews` holds them and gives the two hooks ``simulate`` takes:
+:meth:`RunViews.extend` on the loop's builder before it is built (adds ``MeshcatVisualizer`` +
+``CameraOverlay`` and ``SimulationProgress`` to the loop's :class:`~drake_vs.loops.ViewPorts`,
+at the controller's rate) and :meth:`RunViews.configure` on its simulator (target real-time
+rate 1)::
 
     views = RunViews(scenario, meshcat=True, realtime=True)
-    with views.attached():
-        result = simulate(scenario)
+    result = simulate(scenario, **views.hooks())
     views.close()
 
 With nothing to show (no Meshcat, no real time, stderr not a terminal or ``quiet``) the hooks
@@ -17,9 +17,6 @@ are not installed at all and the run is exactly ``simulate(scenario)``.
 
 from __future__ import annotations
 
-from contextlib import nullcontext
-
-from drake_vs.loop_hooks import views_attached
 from drake_vs.progress import SimulationBar
 
 #: Meshcat's live view gets at least this publish period (s): 30 frames a second is plenty.
@@ -50,28 +47,28 @@ class RunViews:
     def active(self) -> bool:
         return self.meshcat is not None or self.realtime or not self.bar.disabled
 
-    def extend(self, builder) -> None:
-        """Add the views' systems to the loop's ``builder`` (before ``Build``)."""
-        from drake_vs.meshcat_view import add_meshcat, parts_from_builder
+    def extend(self, builder, ports) -> None:
+        """Add the views' systems to the loop's ``builder`` (before ``Build``), connected to the
+        loop's ``ports`` (:class:`drake_vs.loops.ViewPorts`)."""
+        from dataclasses import replace
+
+        from drake_vs.meshcat_view import add_meshcat
         from drake_vs.systems.simulation_progress import SimulationProgress
 
-        parts = parts_from_builder(builder, self.scenario)
         if self.meshcat is not None:
-            parts.period = max(parts.period, MIN_LIVE_PERIOD)
-            self.overlay = add_meshcat(builder, parts, self.meshcat)
+            self.overlay = add_meshcat(builder, replace(ports, period=max(ports.period, MIN_LIVE_PERIOD)), self.meshcat)
         if not self.bar.disabled:
-            builder.AddNamedSystem("simulation_progress", SimulationProgress(self.bar, parts.period))
+            builder.AddNamedSystem("simulation_progress", SimulationProgress(self.bar, ports.period))
 
     def configure(self, simulator, loop) -> None:
         """Set the simulator's target real-time rate to 1 (``--realtime``)."""
         if self.realtime:
             simulator.set_target_realtime_rate(1.0)
 
-    def attached(self):
-        """A context in which the loop built and simulated gets these views."""
-        if not self.active:
-            return nullcontext()
-        return views_attached(self.extend, self.configure)
+    def hooks(self) -> dict:
+        """``simulate``'s keyword arguments that attach these views (none when there is nothing
+        to show: the run is then exactly ``simulate(scenario)``)."""
+        return {"extend": self.extend, "configure": self.configure} if self.active else {}
 
     def close(self) -> None:
         self.bar.close()

@@ -29,7 +29,7 @@ def test_eye_in_hand_converges_to_the_desired_features_and_pose(eye_in_hand):
     # The target was placed so that the goal is the ready configuration.
     np.testing.assert_allclose(eye_in_hand.summary.extra["final_q_deg"], np.degrees(puma560.Q_READY), atol=0.05)
     for j in range(6):
-        for prefix in ("q", "v", "tau", "qdot_cmd"):
+        for prefix in ("q", "qdot", "tau", "qdot_cmd"):
             assert f"{prefix}{j}" in eye_in_hand.log.columns()
 
 
@@ -64,7 +64,7 @@ def test_resolved_joint_motion_realizes_the_commanded_twist(eye_in_hand):
     command_errors, measured_errors = [], []
     for k in range(5, len(log.t), 20):
         q = np.array([cols[f"q{j}"][k] for j in range(6)])
-        v = np.array([cols[f"v{j}"][k] for j in range(6)])
+        v = np.array([cols[f"qdot{j}"][k] for j in range(6)])
         qdot_cmd = np.array([cols[f"qdot_cmd{j}"][k] for j in range(6)])
         L = interaction_matrix_from_features(log.features[k], depths[k])
         J_s = L @ arm.relative_twist_jacobian(arm.context_at(q))
@@ -129,3 +129,18 @@ def test_visual_computed_torque_needs_a_frame_period():
 
     with pytest.raises(ScenarioError, match="controller.period: an arm scenario needs the camera's frame period"):
         scenario_with(load_scenario("puma_dynamic_vs"), **{"controller.period": 0.0})
+
+
+def test_arm_log_columns_keep_pixels_and_joint_rates_apart(eye_in_hand, tmp_path):
+    """log.csv of an arm run has the pixel rows v0..v3 and the joint rates qdot0..qdot5, each
+    under its own name (the joint rates once overwrote the pixel columns)."""
+    from drake_vs.run_log import read_log_csv
+
+    eye_in_hand.log.write_csv(tmp_path / "log.csv")
+    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
+    assert len(header) == len(set(header))
+    cols = read_log_csv(tmp_path / "log.csv")
+    K = eye_in_hand.loop.believed_intrinsics
+    np.testing.assert_allclose(np.column_stack([cols[f"v{i}"] for i in range(4)]),
+                               K.normalized_to_pixel(eye_in_hand.log.features.reshape(-1, 4, 2))[..., 1], atol=1e-6)
+    np.testing.assert_allclose(cols["qdot0"], eye_in_hand.log.extra_columns["qdot0"], atol=1e-9)

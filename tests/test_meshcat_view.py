@@ -6,16 +6,13 @@ import re
 
 import numpy as np
 import pytest
+from headless_chromium import dump_dom, screenshot, without_scripts
 from pydrake.geometry import Meshcat
-from pydrake.systems.framework import DiagramBuilder
 
-from drake_vs.loop_hooks import views_attached
 from drake_vs.meshcat_view import write_replay
 from drake_vs.scenario import load_scenario, scenario_with
 from drake_vs.simulation import simulate
 from drake_vs.views import RunViews
-
-from headless_chromium import dump_dom, screenshot, without_scripts
 
 LINKS = [f"puma_link{i}" for i in range(1, 7)]
 
@@ -35,8 +32,7 @@ def test_live_views_change_nothing_and_draw_the_free_camera():
     plain = simulate(scenario)
     views = RunViews(scenario, meshcat=True)
     assert views.url.startswith("http://")
-    with views.attached():
-        viewed = simulate(scenario)
+    viewed = simulate(scenario, **views.hooks())
     views.close()
     assert viewed.loop.diagram.HasSubsystemNamed("camera_overlay")
     assert not plain.loop.diagram.HasSubsystemNamed("camera_overlay")
@@ -53,24 +49,25 @@ def test_live_views_show_the_robot_through_meshcat_visualizer(arm_run):
     scenario = arm_run.scenario
     views = RunViews(scenario, meshcat=True, realtime=True)
     made = []
-    with views_attached(views.extend, lambda simulator, loop: (views.configure(simulator, loop), made.append(simulator))):
-        simulate(scenario)
+    simulate(scenario, extend=views.extend,
+             configure=lambda simulator, loop: (views.configure(simulator, loop), made.append(simulator)))
     assert made and made[0].get_target_realtime_rate() == 1.0
     for link in LINKS:
         assert views.meshcat.HasPath(f"/drake/visualizer/puma560/{link}"), link
     assert views.meshcat.HasPath("/drake_vs/camera/frustum")
 
 
-def test_hooks_are_removed_after_the_block_even_on_error():
-    original = DiagramBuilder.Build
-    with pytest.raises(RuntimeError, match="boom"):
-        with views_attached(lambda builder: None):
-            assert DiagramBuilder.Build is not original
-            raise RuntimeError("boom")
-    assert DiagramBuilder.Build is original
-    import drake_vs.simulation as simulation
+def test_extend_gets_the_loops_own_ports_before_the_build():
+    from drake_vs.loops import ViewPorts, build_loop
 
-    assert simulation.make_simulator.__module__ == "drake_vs.simulation"
+    seen = []
+    loop = build_loop(load_scenario("puma_eye_to_hand"), extend=lambda builder, ports: seen.append((builder, ports)))
+    (builder, ports), = seen
+    assert isinstance(ports, ViewPorts) and ports.scene_graph is not None
+    assert ports.camera_pose.get_system().get_name() == "arm_frame_poses"
+    np.testing.assert_array_equal(ports.p_OP, loop.point_camera.p_OP)
+    assert ports.period == loop.scenario.controller.period
+    assert ports.frustum_depth == pytest.approx(loop.desired_depths.mean())
 
 
 def test_replay_page_holds_the_recorded_run(tmp_path, arm_run):
@@ -104,12 +101,11 @@ def test_replay_renders_the_robot_in_headless_chromium(tmp_path, arm_run):
 @pytest.mark.parametrize("name, valid_from", [("moving_target", "point_camera"), ("puma_dynamic_vs", "point_camera"),
                                               ("puma_rendered", "feature_extractor")])
 def test_views_attach_to_every_kind_of_loop(name, valid_from):
-    from drake_vs.simulation import build_loop
+    from drake_vs.loops import build_loop
 
     scenario = load_scenario(name)
     views = RunViews(scenario, meshcat=True)
-    with views.attached():
-        loop = build_loop(scenario)
+    loop = build_loop(scenario, extend=views.extend)
     diagram = loop.diagram
     assert diagram.HasSubsystemNamed("camera_overlay")
     graph = diagram.GetGraphvizString()

@@ -25,8 +25,7 @@ def test_progress_bar_follows_the_run_on_a_terminal_only():
     terminal = Terminal()
     views = RunViews(scenario, stream=terminal)
     assert views.active
-    with views.attached():
-        result = simulate(scenario)
+    result = simulate(scenario, **views.hooks())
     views.close()
     assert result.loop.diagram.HasSubsystemNamed("simulation_progress")
     assert views.bar.t == pytest.approx(result.summary.final_time, abs=1e-12)

@@ -51,7 +51,16 @@ from drake_vs.loops.parts import (
     desired_measurement,
     ideal_measurement,
 )
-from drake_vs.loops.protocol import ControllerPorts, Goal, LogPlan, Loop, Measurement, RobotParts, SampleRecord
+from drake_vs.loops.protocol import (
+    ControllerPorts,
+    Goal,
+    LogPlan,
+    Loop,
+    Measurement,
+    RobotParts,
+    SampleRecord,
+    ViewPorts,
+)
 from drake_vs.scenario import (
     Geometry,
     Scenario,
@@ -145,11 +154,13 @@ def add_frame_record(builder: DiagramBuilder, extractor, period: float) -> Sampl
     return SampleRecord(logs.pop("sample_time"), logs)
 
 
-def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False) -> Loop:
+def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, extend=None) -> Loop:
     """Build the arm diagram of a scenario with a ``robot`` section (see the module docstring).
 
     ``continuous_torque_law`` makes the visual computed-torque law continuous (direct
-    feedthrough instead of a held torque), for linearizing a continuous-plant loop."""
+    feedthrough instead of a held torque), for linearizing a continuous-plant loop.
+    ``extend(builder, ViewPorts)``, if given, adds views (Meshcat, progress) before the diagram
+    is built."""
     robot = scenario.robot
     if robot is None:
         raise ScenarioError(f"{scenario.source}: robot: this scenario has no robot section")
@@ -191,6 +202,10 @@ def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False) -> L
     fast = add_loggers(builder, {"state": arm_plant.state, "torque_command": applied}, robot.torque_period,
                        suffix="_fast_log")
     plan = LogPlan(T, add_loggers(builder, rows, T), records, fast)
+    if extend is not None:
+        extend(builder, ViewPorts(arm_plant.camera_pose, arm_plant.target_pose, p_OP, intrinsics, T,
+                                  float(goal.depths.mean()), measurement.valid, arm_plant.scene_graph,
+                                  rendered.extractor.dot_colors if rendered is not None else None))
 
     diagram = builder.Build()
     diagram.set_name(scenario.name)

@@ -29,7 +29,7 @@ from drake_vs.loops.parts import (
     desired_measurement,
     ideal_measurement,
 )
-from drake_vs.loops.protocol import FreeCameraParts, LogPlan, Loop, SampleRecord
+from drake_vs.loops.protocol import FreeCameraParts, LogPlan, Loop, SampleRecord, ViewPorts
 from drake_vs.scenario import (
     Geometry,
     Scenario,
@@ -53,8 +53,9 @@ def add_target_pose(builder: DiagramBuilder, scenario: Scenario, geometry: Geome
     return builder.AddNamedSystem("target_pose", MovingTarget(pose_WO, scenario.target.twist)).get_output_port()
 
 
-def build_free_camera_loop(scenario: Scenario) -> Loop:
-    """Build the free-camera loop of a scenario (see the module docstring)."""
+def build_free_camera_loop(scenario: Scenario, extend=None) -> Loop:
+    """Build the free-camera loop of a scenario (see the module docstring).  ``extend(builder,
+    ViewPorts)``, if given, adds views (Meshcat, progress) before the diagram is built."""
     intrinsics = make_intrinsics(scenario)
     believed = believed_intrinsics(scenario)
     geometry = derive_geometry(scenario)
@@ -92,6 +93,10 @@ def build_free_camera_loop(scenario: Scenario) -> Loop:
     else:
         rows["twist"] = controller.camera_twist
     plan = LogPlan(parameters.period if parameters.sampled else None, add_loggers(builder, rows, row_period), records)
+    if extend is not None:
+        extend(builder, ViewPorts(free_camera.camera_pose_output, target_pose, p_OP, intrinsics,
+                                  parameters.period or sim.log_period or 1.0 / 30.0, float(goal.depths.mean()),
+                                  measurement.valid))
 
     diagram = builder.Build()
     diagram.set_name(scenario.name)

@@ -53,6 +53,34 @@ class ControllerPorts:
 
 
 @dataclass
+class ViewPorts:
+    """What a view of the run (Meshcat's live view, a progress bar) connects to, from the loop
+    being built: a builder passes it to ``extend(builder, ports)`` just before ``Build``.
+
+    Attributes:
+        camera_pose, target_pose: output ports of pose vectors ``[q; p]`` of C and O in W.
+        p_OP: (N, 3) target points in O (m).
+        intrinsics: the true camera's (for the frustum).
+        period: publish period (s): the controller's period (the log period, or 1/30 s, for a
+            continuous law).
+        frustum_depth: depth of the drawn frustum (m): the mean desired depth.
+        feature_valid: output port (N) of the features' validity.
+        scene_graph: the loop's SceneGraph (arm loops), or None (free camera: no geometry).
+        point_colors: (N, 3) uint8 colours of the target points (the dots'), or None.
+    """
+
+    camera_pose: OutputPort
+    target_pose: OutputPort
+    p_OP: np.ndarray
+    intrinsics: CameraIntrinsics
+    period: float
+    frustum_depth: float
+    feature_valid: OutputPort | None = None
+    scene_graph: object | None = None
+    point_colors: np.ndarray | None = None
+
+
+@dataclass
 class SampleRecord:
     """A sampled system's record of what each of its samples acted on.
 
