@@ -4,6 +4,7 @@
     drake-vs graph SCENARIO [--out FILE]         export the diagram graph (DOT, SVG, PNG)
     drake-vs diagrams [--out DIR]                regenerate the graphs of all shipped scenarios
     drake-vs analyze SCENARIO [--out DIR]        stability report (local, linearized, Lyapunov, region of attraction)
+    drake-vs plan SCENARIO_OR_DEMOS [--out DIR]  plan from demonstrations: plan.csv, plan.json, plan.png
     drake-vs list                                list the shipped scenarios
 
 A SCENARIO is a YAML file or the name of a shipped scenario.
@@ -53,6 +54,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tolerance", type=float, default=None, help="sweep stop tolerance (default: the scenario's)")
     p.add_argument("--processes", type=int, default=None, help="sweep processes (default: all cores)")
 
+    p = sub.add_parser("plan", help="plan from demonstrations (a planning scenario, or a demonstrations CSV with "
+                                    "--scenario): plan.csv, plan.json, plan.png")
+    p.add_argument("source", metavar="SCENARIO_OR_DEMOS",
+                   help="a scenario with a demonstrations section (file or shipped name), or a demonstrations CSV")
+    p.add_argument("--scenario", default=None,
+                   help="with a demonstrations CSV: the eye-to-hand scenario giving the camera, the arm and the "
+                        "planning parameters")
+    p.add_argument("--out", type=Path, default=None, help="plan folder (default: results/<name>/plan)")
+    p.add_argument("--no-plot", action="store_true", help="skip plan.png")
+
     args = parser.parse_args(argv)
     from drake_vs.scenario import ScenarioError
 
@@ -65,12 +76,17 @@ def main(argv: list[str] | None = None) -> int:
 
 def _simulate(args) -> int:
     from drake_vs.outputs import format_summary, write_results
+    from drake_vs.scenario import load_scenario
     from drake_vs.simulation import simulate
 
-    result = simulate(args.scenario)
+    scenario = load_scenario(args.scenario)
+    result = simulate(scenario)
     out = args.out if args.out is not None else Path("results") / result.scenario.name
     written = write_results(result, out, plot=not args.no_plot)
     print(format_summary(result))
+    if scenario.demonstrations is not None:
+        print(f"note       this scenario plans (drake-vs plan {args.scenario}); tracking the plan comes with issue 10 "
+              f"phase 2b: this run is plain IBVS regulation to poses.X_CO_desired")
     print(f"wrote      {', '.join(str(p) for p in written)}")
     return 0
 
@@ -124,7 +140,53 @@ def _analyze(args) -> int:
     return 0
 
 
-_COMMANDS = {"analyze": _analyze, "simulate": _simulate, "graph": _graph, "diagrams": _diagrams, "list": _list}
+def _plan(args) -> int:
+    from drake_vs.planning import (
+        DemonstrationFileError,
+        PlanningConfigError,
+        PlanningError,
+        read_demonstrations,
+        write_plan,
+    )
+    from drake_vs.planning.pose_estimation import PoseEstimationError
+    from drake_vs.progress import StepProgress
+    from drake_vs.scenario import ScenarioError, load_scenario
+    from drake_vs.scenario_planning import (
+        demonstrations_scenario_error,
+        format_plan_summary,
+        is_demonstrations_file,
+        plan_scenario,
+    )
+
+    progress = StepProgress("planning")
+    try:
+        if is_demonstrations_file(args.source):
+            if args.scenario is None:
+                raise demonstrations_scenario_error(args.source)
+            demonstrations, name = read_demonstrations(args.source), Path(args.source).stem
+            result = plan_scenario(load_scenario(args.scenario), demonstrations, progress=progress)
+        else:
+            if args.scenario is not None:
+                raise ScenarioError(f"--scenario {args.scenario}: only with a demonstrations CSV; "
+                                    f"{args.source} is a scenario (it gives its own camera and arm)")
+            scenario = load_scenario(args.source)
+            result, name = plan_scenario(scenario, progress=progress), scenario.name
+    except (DemonstrationFileError, PlanningConfigError, PoseEstimationError) as exc:
+        print(f"drake-vs: error: {exc}", file=sys.stderr)
+        return 2
+    except PlanningError as exc:
+        print(f"drake-vs: planning failed: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        progress.close()
+    out = args.out if args.out is not None else Path("results") / name / "plan"
+    written = write_plan(result.plan, out, plot=not args.no_plot)
+    print(format_plan_summary(result, name))
+    print(f"wrote      {', '.join(str(p) for p in written.values())}")
+    return 0
+
+
+_COMMANDS = {"analyze": _analyze, "plan": _plan, "simulate": _simulate, "graph": _graph, "diagrams": _diagrams, "list": _list}
 
 if __name__ == "__main__":
     sys.exit(main())

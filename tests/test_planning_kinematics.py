@@ -9,11 +9,11 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from drake_vs import puma560
 from drake_vs.arm_model import solve_configuration
-from drake_vs.planning.kinematics import (
-    ObjectKinematics, object_interaction_matrix_pixels, solve_object_configuration)
+from drake_vs.planning.kinematics import ObjectKinematics, object_interaction_matrix_pixels, solve_object_configuration
 from drake_vs.planning.pose_estimation import PoseEstimationError, estimate_object_poses
 from drake_vs.planning.synthetic import SIX_POINTS
-from drake_vs.planning.workcell import WorkcellError, eye_to_hand_workcell
+from drake_vs.planning.workcell import eye_to_hand_workcell
+from drake_vs.scenario import ScenarioError, shipped_scenario_path
 from drake_vs.se3 import skew
 
 
@@ -111,6 +111,6 @@ def test_homography_pose_is_exact_on_noise_free_pixels(cell):
 
 def test_workcell_errors_name_the_file_and_field(tmp_path):
     path = tmp_path / "s.yaml"
-    path.write_text("camera: {width: 640, height: 480, fx: 800.0, fy: 800.0}\nrobot: {mount: eye_in_hand}\n")
-    with pytest.raises(WorkcellError, match=r"s\.yaml: robot\.mount: planning needs an eye_to_hand"):
+    path.write_text(shipped_scenario_path("puma_eye_in_hand").read_text())
+    with pytest.raises(ScenarioError, match=r"s\.yaml: robot\.mount: planning needs an eye_to_hand"):
         eye_to_hand_workcell(path)

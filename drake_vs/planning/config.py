@@ -17,7 +17,25 @@ PROPAGATIONS = ("kinematic", "model")
 
 
 class PlanningConfigError(ValueError):
-    """A planning configuration with a bad value; names the field."""
+    """A planning configuration with a bad value: ``field`` names it (dotted, e.g.
+    ``feature_smoother.kind``), ``message`` says what is wrong and gives the value (a scenario's
+    ``planning`` section maps the field to its own dotted path)."""
+
+    def __init__(self, field: str | None, message: str, where: str = "planning"):
+        super().__init__(f"{where}: {field}: {message}" if field else f"{where}: {message}")
+        self.field = field
+        self.message = message
+
+
+def check_range(fail, name: str, value, low: float, high: float, unit: str = "", low_open: bool = False,
+                high_open: bool = False) -> None:
+    """``fail(name, message)`` unless ``low <= value <= high`` (``<`` on an open side).  The
+    ranges are the documented ones (docs/scenarios.md): what a real set-up can have."""
+    above = value > low if low_open else value >= low
+    below = value < high if high_open else value <= high
+    if not (above and below):
+        left, right = "(" if low_open else "[", ")" if high_open else "]"
+        fail(name, f"must be in {left}{low:g}, {high:g}{right}{' ' + unit if unit else ''}, got {value}")
 
 
 @dataclass
@@ -88,37 +106,68 @@ class PlanningConfig:
     solver_iterative_refinement: bool = False
 
 
-def validate_config(config: PlanningConfig, num_points: int, where: str = "planning") -> None:
-    """Raise :class:`PlanningConfigError` naming the first bad field."""
-    def fail(name, why):
-        raise PlanningConfigError(f"{where}: {name}: {why}")
+#: The documented range (low, high, unit) of each smoother's variances, by smoother (docs/scenarios.md).
+SMOOTHER_RANGES = {
+    "feature_smoother": {"process_noise": (1e-12, 1e12, "px^2/s^3 (constant velocity) or px^2 (random walk)"),
+                         "measurement_noise": (1e-12, 1e6, "px^2")},
+    "position_smoother": {"process_noise": (1e-18, 1e6, "m^2/s^3 or m^2"),
+                          "measurement_noise": (1e-18, 1.0, "m^2")},
+    "velocity_smoother": {"process_noise": (1e-18, 1e6, "(m/s)^2/s^3 or (m/s)^2"),
+                          "measurement_noise": (1e-18, 100.0, "(m/s)^2")},
+}
+#: The documented range (low, high, unit) of the scalar fields.
+RANGES = {
+    "linear_velocity_weight": (0.0, 1e8, "per m/s"),
+    "angular_velocity_weight": (0.0, 1e8, "per rad/s"),
+    "image_envelope_slack_weight": (0.0, 1e8, "per px"),
+    "cartesian_envelope_slack_weight": (0.0, 1e10, "per m"),
+    "envelope_margin_px": (0.0, 1000.0, "px"),
+    "envelope_margin_m": (0.0, 1.0, "m"),
+    "joint_limit_margin_deg": (0.0, 90.0, "deg"),
+    "solver_tolerance": (1e-14, 1e-3, ""),
+}
+FEATURE_WEIGHT_RANGE = (0.0, 1e8, "per px")
+LINEAR_LIMIT_RANGE = (0.0, 10.0, "m/s")       # open below: a zero limit forbids all motion
+ANGULAR_LIMIT_RANGE = (0.0, 50.0, "rad/s")
+JOINT_ANGLE_RANGE = (-720.0, 720.0, "deg")
 
-    for name in ("feature_smoother", "position_smoother", "velocity_smoother"):
+
+def validate_config(config: PlanningConfig, num_points: int, image_size: tuple[int, int] | None = None,
+                    where: str = "planning") -> None:
+    """Raise :class:`PlanningConfigError` naming the first bad field.  ``image_size`` (width,
+    height, px) bounds ``image_margin_px`` below half the smaller side."""
+    def fail(name, why):
+        raise PlanningConfigError(name, why, where)
+
+    for name, ranges in SMOOTHER_RANGES.items():
         s = getattr(config, name)
         if s.kind not in MODELS:
             fail(f"{name}.kind", f"'{s.kind}' is not one of {', '.join(MODELS)}")
-        for part in ("process_noise", "measurement_noise"):
-            if not getattr(s, part) > 0:
-                fail(f"{name}.{part}", f"must be a positive variance, got {getattr(s, part)}")
+        for part, (low, high, unit) in ranges.items():
+            check_range(fail, f"{name}.{part}", getattr(s, part), low, high, f"{unit} (a positive variance)")
     if len(config.feature_weight) not in (1, num_points):
         fail("feature_weight", f"give 1 or {num_points} values (one per feature), got {len(config.feature_weight)}")
-    for name in ("linear_velocity_weight", "angular_velocity_weight", "image_envelope_slack_weight",
-                 "cartesian_envelope_slack_weight", "envelope_margin_px", "envelope_margin_m",
-                 "image_margin_px", "joint_limit_margin_deg"):
-        if not getattr(config, name) >= 0:
-            fail(name, f"must be >= 0, got {getattr(config, name)}")
-    if min(config.feature_weight) < 0:
-        fail("feature_weight", f"weights must be >= 0, got {config.feature_weight}")
-    for name in ("linear_velocity_limit", "angular_velocity_limit"):
+    for w in config.feature_weight:
+        check_range(fail, "feature_weight", w, *FEATURE_WEIGHT_RANGE)
+    for name, (low, high, unit) in RANGES.items():
+        check_range(fail, name, getattr(config, name), low, high, unit)
+    half = None if image_size is None else min(image_size) / 2.0
+    check_range(fail, "image_margin_px", config.image_margin_px, 0.0, 1000.0 if half is None else half, "px",
+                high_open=half is not None)
+    for name, (low, high, unit) in (("linear_velocity_limit", LINEAR_LIMIT_RANGE),
+                                    ("angular_velocity_limit", ANGULAR_LIMIT_RANGE)):
         values = getattr(config, name)
-        if len(values) != 3 or min(values) <= 0:
-            fail(name, f"need 3 positive limits, got {values}")
-    if config.q_start_deg is not None and len(config.q_start_deg) != 6:
-        fail("q_start_deg", f"need 6 joint angles, got {len(config.q_start_deg)}")
+        if len(values) != 3:
+            fail(name, f"need 3 limits (x, y, z), got {values}")
+        for v in values:
+            check_range(fail, name, v, low, high, unit, low_open=True)
+    if config.q_start_deg is not None:
+        if len(config.q_start_deg) != 6:
+            fail("q_start_deg", f"need 6 joint angles, got {len(config.q_start_deg)}")
+        for q in config.q_start_deg:
+            check_range(fail, "q_start_deg", q, *JOINT_ANGLE_RANGE)
     if config.propagation not in PROPAGATIONS:
         fail("propagation", f"'{config.propagation}' is not one of {', '.join(PROPAGATIONS)}")
-    if not 0 < config.solver_tolerance < 1e-3:
-        fail("solver_tolerance", f"must be in (0, 1e-3), got {config.solver_tolerance}")
 
 
 def load_planning_config(path: str | Path) -> PlanningConfig:
@@ -126,4 +175,4 @@ def load_planning_config(path: str | Path) -> PlanningConfig:
     try:
         return yaml_load_typed(schema=PlanningConfig, filename=str(path))
     except (RuntimeError, ValueError, TypeError) as exc:
-        raise PlanningConfigError(f"{path}: {exc}") from exc
+        raise PlanningConfigError(None, str(exc), str(path)) from exc

@@ -21,6 +21,7 @@ step's linear prediction by the one-step linearization error (``realization_gap`
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -148,14 +149,15 @@ def planning_weights(config: PlanningConfig, num_points: int) -> Weights:
 
 
 def make_plan(demonstrations: list[Demonstration], config: PlanningConfig | None = None, *,
-              workcell: Workcell | None = None) -> Plan:
+              workcell: Workcell | None = None, progress: Callable[[int, int], None] | None = None) -> Plan:
     """Plan from demonstrations in ``workcell`` (default: the shipped eye-to-hand cell; its
     object points must be the demonstrations' features, in order).  Demonstrations without the
-    object's pose get it estimated from their features (:mod:`~drake_vs.planning.pose_estimation`)."""
+    object's pose get it estimated from their features (:mod:`~drake_vs.planning.pose_estimation`).
+    ``progress(done, total)`` is called after each step's SOCP."""
     config = config or PlanningConfig()
     workcell = workcell or eye_to_hand_workcell()
     n = workcell.num_points
-    validate_config(config, n)
+    validate_config(config, n, (workcell.intrinsics.width, workcell.intrinsics.height))
     if demonstrations and demonstrations[0].num_points != n:
         raise PlanningError(f"{demonstrations[0].source}: {demonstrations[0].num_points} features, but the work "
                             f"cell's object has {n} points")
@@ -170,7 +172,7 @@ def make_plan(demonstrations: list[Demonstration], config: PlanningConfig | None
     q0 = _start_configuration(config, workcell, kinematics, reference, bounds)
     program = StepProgram(n, bounds, planning_weights(config, n), config.solver_tolerance,
                           iterative_refinement=config.solver_iterative_refinement)
-    rows, steps = _run_steps(program, kinematics, reference, bounds, config, q0)
+    rows, steps = _run_steps(program, kinematics, reference, bounds, config, q0, progress)
     return _assemble(rows, steps, reference, program, config, workcell)
 
 
@@ -211,7 +213,7 @@ def _model_state(kinematics: ObjectKinematics, features, p_CO, q) -> ObjectState
                        r_C=exact.r_C, J_o=exact.J_o)
 
 
-def _run_steps(program, kinematics, ref, bounds, config, q0):
+def _run_steps(program, kinematics, ref, bounds, config, q0, progress=None):
     intrinsics = kinematics.intrinsics
     state = kinematics.state(q0)
     position = state.p_CO.copy()
@@ -229,6 +231,8 @@ def _run_steps(program, kinematics, ref, bounds, config, q0):
         solved.append((data, sol, retries, fov_excess, gap))
         rows.append((next_state, position, sol.twist))
         state = next_state
+        if progress is not None:
+            progress(k + 1, ref.num_steps - 1)
     return rows, _step_records(solved, bounds)
 
 

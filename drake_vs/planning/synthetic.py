@@ -37,6 +37,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
+from drake_vs.planning.config import check_range
 from drake_vs.planning.demonstrations import Demonstration
 from drake_vs.planning.kinematics import ObjectKinematics, solve_object_configuration
 from drake_vs.planning.preprocess import theta_u_of_rotations
@@ -50,7 +51,14 @@ PROFILES = ("constant_velocity", "minimum_jerk")
 
 
 class SyntheticDemonstrationError(ValueError):
-    """A generator configuration that cannot produce demonstrations (names the field or frame)."""
+    """A generator configuration that cannot produce demonstrations.  ``field`` names the bad
+    field (None for a frame the arm cannot reach: the message names the demonstration and
+    frame); ``message`` is the text without the prefix."""
+
+    def __init__(self, message: str, field: str | None = None, where: str | None = "synthetic demonstrations"):
+        super().__init__(": ".join(part for part in (where, field, message) if part))
+        self.field = field
+        self.message = message
 
 
 @dataclass
@@ -62,7 +70,8 @@ class SyntheticDemonstrationsConfig:
         frame_period: camera frame period (s).
         durations: one duration per demonstration (s), or one value for all.
         duration_spread: extra uniform random duration in [-spread, +spread] (s).
-        points: the object's feature points ``p_OP`` (m), N x 3.
+        points: the object's feature points ``p_OP`` (m), N x 3; None: the work cell's (in a
+            scenario, always ``target.points``).
         start_translation, end_translation: nominal ``p_CO`` at the start and end (m).
         start_rpy_deg: ``R_CO`` at the start as roll-pitch-yaw (deg).
         rotation_deg: total rotation over the motion (deg) about ``rotation_axis_C``.
@@ -83,7 +92,7 @@ class SyntheticDemonstrationsConfig:
     frame_period: float = 1.0 / 30.0
     durations: list[float] = field(default_factory=lambda: [2.0])
     duration_spread: float = 0.0
-    points: list[list[float]] = field(default_factory=lambda: [list(p) for p in SIX_POINTS])
+    points: list[list[float]] | None = None
     start_translation: list[float] = field(default_factory=lambda: [-0.06, 0.05, 0.40])
     end_translation: list[float] = field(default_factory=lambda: [0.06, -0.07, 0.34])
     start_rpy_deg: list[float] = field(default_factory=lambda: [180.0, -30.0, 0.0])
@@ -107,6 +116,7 @@ def simulation_1(**overrides) -> SyntheticDemonstrationsConfig:
     features' mean ends above the 10-px field-of-view bound."""
     config = SyntheticDemonstrationsConfig(
         num_demonstrations=3,
+        points=[list(p) for p in SIX_POINTS],
         durations=[2.0, 2.2, 2.4],
         start_offsets=[[0.0, 0.0, 0.0], [0.01, 0.0, 0.005], [-0.005, 0.01, 0.0]],
         end_offsets=[[0.0, 0.004, 0.0], [0.01, -0.002, 0.0], [-0.01, -0.012, 0.005]],
@@ -120,6 +130,7 @@ def simulation_2(**overrides) -> SyntheticDemonstrationsConfig:
     deviations, offsets and durations) with pixel and pose noise, plus the 60 deg rotation."""
     config = SyntheticDemonstrationsConfig(
         num_demonstrations=5,
+        points=[list(p) for p in SIX_POINTS],
         durations=[2.4],
         duration_spread=0.3,
         start_translation=[-0.06, 0.05, 0.40],
@@ -140,7 +151,7 @@ def load_synthetic_config(path: str | Path) -> SyntheticDemonstrationsConfig:
     try:
         return yaml_load_typed(schema=SyntheticDemonstrationsConfig, filename=str(path))
     except (RuntimeError, ValueError, TypeError) as exc:
-        raise SyntheticDemonstrationError(f"{path}: {exc}") from exc
+        raise SyntheticDemonstrationError(str(exc), None, str(path)) from exc
 
 
 @dataclass(frozen=True)
@@ -164,15 +175,17 @@ class SyntheticDemonstrations:
 def generate_demonstrations(config: SyntheticDemonstrationsConfig, workcell: Workcell | None = None,
                             ) -> SyntheticDemonstrations:
     """Generate the configured demonstrations in ``workcell`` (default: the shipped eye-to-hand
-    cell with the configuration's points)."""
-    _validate(config)
-    cell = (workcell or eye_to_hand_workcell()).with_points(config.points)
+    cell), with the configuration's points if it gives them, else the cell's."""
+    validate_synthetic_config(config)
+    cell = workcell or eye_to_hand_workcell()
+    if config.points is not None:
+        cell = cell.with_points(config.points)
     rng = np.random.default_rng(config.seed)
     M = config.num_demonstrations
     durations = np.resize(np.asarray(config.durations, dtype=float), M)
     durations = durations + rng.uniform(-config.duration_spread, config.duration_spread, M)
-    offsets0 = _offsets(config.start_offsets, M, "start_offsets") + rng.normal(0, config.offset_spread, (M, 3))
-    offsets1 = _offsets(config.end_offsets, M, "end_offsets") + rng.normal(0, config.offset_spread, (M, 3))
+    offsets0 = _offsets(config.start_offsets, M) + rng.normal(0, config.offset_spread, (M, 3))
+    offsets1 = _offsets(config.end_offsets, M) + rng.normal(0, config.offset_spread, (M, 3))
     deviations = rng.normal(0, config.via_spread, (M, 3))
     axis = np.asarray(config.rotation_axis_C, dtype=float)
     axis = axis / np.linalg.norm(axis)
@@ -194,35 +207,78 @@ def generate_demonstrations(config: SyntheticDemonstrationsConfig, workcell: Wor
     return SyntheticDemonstrations(demos, truths, joints, cell)
 
 
-def _validate(config: SyntheticDemonstrationsConfig) -> None:
-    def fail(name, why):
-        raise SyntheticDemonstrationError(f"synthetic demonstrations: {name}: {why}")
+#: The documented ranges (low, high, unit) of the scalar fields (docs/scenarios.md).
+RANGES = {
+    "num_demonstrations": (1, 100, ""),
+    "frame_period": (1e-4, 1.0, "s"),
+    "duration_spread": (0.0, 60.0, "s"),
+    "rotation_deg": (-360.0, 360.0, "deg"),
+    "offset_spread": (0.0, 0.5, "m"),
+    "via_spread": (0.0, 0.5, "m"),
+    "pixel_noise": (0.0, 100.0, "px"),
+    "position_noise": (0.0, 0.1, "m"),
+    "rotation_noise_deg": (0.0, 30.0, "deg"),
+    "seed": (0, 2**63 - 1, ""),
+}
+MAX_DURATION = 600.0            # s, each demonstration
+MAX_COORDINATE = 10.0           # m, |p_CO| components and offsets; points within 1 m of O
+MAX_FRAMES = 100_000            # per demonstration: duration / frame_period
 
-    if config.num_demonstrations < 1:
-        fail("num_demonstrations", f"need at least 1, got {config.num_demonstrations}")
-    if not config.frame_period > 0:
-        fail("frame_period", f"must be positive, got {config.frame_period}")
-    if not config.durations or min(config.durations) - config.duration_spread < 3 * config.frame_period:
-        fail("durations", f"each must exceed 3 frame periods after the spread, got {config.durations} "
-                          f"(spread {config.duration_spread})")
+
+def validate_synthetic_config(config: SyntheticDemonstrationsConfig) -> None:
+    """Raise :class:`SyntheticDemonstrationError` naming the first bad field (every numeric
+    field has the documented range of docs/scenarios.md)."""
+    def fail(name, why):
+        raise SyntheticDemonstrationError(why, name)
+
+    for name, (low, high, unit) in RANGES.items():
+        check_range(fail, name, getattr(config, name), low, high, unit)
+    if not config.durations:
+        fail("durations", "give one duration (s) per demonstration, or one for all")
+    if len(config.durations) not in (1, config.num_demonstrations):
+        fail("durations", f"give 1 or {config.num_demonstrations} durations, got {len(config.durations)}")
+    shortest = 3 * config.frame_period + config.duration_spread
+    for d in config.durations:
+        check_range(fail, "durations", d, shortest, MAX_DURATION, f"s (above 3 frame periods plus the spread "
+                    f"{config.duration_spread:g} s)", low_open=True)
+    frames = (max(config.durations) + config.duration_spread) / config.frame_period
+    if frames > MAX_FRAMES:
+        fail("durations", f"{frames:.0f} frames per demonstration at frame_period {config.frame_period:g} s; "
+                          f"at most {MAX_FRAMES}")
+    if config.points is not None:
+        points = np.asarray(config.points, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3 or len(points) < 3:
+            fail("points", f"need N >= 3 points of 3 coordinates (m), got {config.points}")
+        if np.abs(points).max() > 1.0:
+            fail("points", f"coordinates must be within 1 m of the object's origin, got {config.points}")
+    for name in ("start_translation", "end_translation", "start_rpy_deg", "rotation_axis_C"):
+        if len(getattr(config, name)) != 3:
+            fail(name, f"need 3 values, got {getattr(config, name)}")
+    for name in ("start_translation", "end_translation"):
+        x, y, z = getattr(config, name)
+        check_range(fail, name, z, 0.0, MAX_COORDINATE, "m (in front of the camera: z > 0)", low_open=True)
+        for c in (x, y):
+            check_range(fail, name, c, -MAX_COORDINATE, MAX_COORDINATE, "m")
+    for angle in config.start_rpy_deg:
+        check_range(fail, "start_rpy_deg", angle, -360.0, 360.0, "deg")
+    if not np.linalg.norm(config.rotation_axis_C) > 0:
+        fail("rotation_axis_C", f"must be a non-zero vector, got {config.rotation_axis_C}")
+    for name in ("start_offsets", "end_offsets"):
+        rows = getattr(config, name)
+        if rows and np.asarray(rows, dtype=float).shape != (config.num_demonstrations, 3):
+            fail(name, f"need {config.num_demonstrations} rows of 3 (one per demonstration), got {rows}")
+        if rows and np.abs(np.asarray(rows, dtype=float)).max() > 1.0:
+            fail(name, f"offsets must be within 1 m, got {rows}")
     if config.profile not in PROFILES:
         fail("profile", f"'{config.profile}' is not one of {', '.join(PROFILES)}")
     if config.check_reachability not in ("all", "none"):
         fail("check_reachability", f"'{config.check_reachability}' is not all or none")
-    if np.linalg.norm(config.rotation_axis_C) == 0:
-        fail("rotation_axis_C", "must be a non-zero vector")
-    for name in ("pixel_noise", "position_noise", "rotation_noise_deg", "offset_spread", "via_spread"):
-        if getattr(config, name) < 0:
-            fail(name, f"a standard deviation cannot be negative, got {getattr(config, name)}")
 
 
-def _offsets(rows, M, name) -> np.ndarray:
+def _offsets(rows, M) -> np.ndarray:
     if not rows:
         return np.zeros((M, 3))
-    a = np.asarray(rows, dtype=float)
-    if a.shape != (M, 3):
-        raise SyntheticDemonstrationError(f"synthetic demonstrations: {name}: need {M} rows of 3, got shape {a.shape}")
-    return a
+    return np.asarray(rows, dtype=float)
 
 
 def _profile(tau, kind) -> np.ndarray:
@@ -259,13 +315,13 @@ def _check_reachable(kinematics, p, R, q_guess, which, source, t) -> np.ndarray:
         except RuntimeError as exc:
             raise SyntheticDemonstrationError(
                 f"{source}, frame {k} (t = {t[k]:.3f} s): the Puma cannot hold the object at p_CO = "
-                f"{np.round(p[k], 4).tolist()} m ({exc})") from None
+                f"{np.round(p[k], 4).tolist()} m ({exc})", where=None) from None
         outside = np.flatnonzero((q < lo) | (q > hi))
         if outside.size:
             j = outside[0]
             raise SyntheticDemonstrationError(
                 f"{source}, frame {k} (t = {t[k]:.3f} s): joint {j + 1} at {np.degrees(q[j]):.1f} deg is outside "
-                f"its limits [{np.degrees(lo[j]):.0f}, {np.degrees(hi[j]):.0f}] deg")
+                f"its limits [{np.degrees(lo[j]):.0f}, {np.degrees(hi[j]):.0f}] deg", where=None)
         path.append(q)
     return np.array(path)
 

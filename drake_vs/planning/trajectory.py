@@ -9,7 +9,10 @@ twist is held over).  Before the first knot and after the last the value is held
 is zero (``TrajectorySource``'s ``zero_derivatives_beyond_limits``).
 
 The gain schedule (lambda = 0.75 for the first 4/5 of the plan, 0.1 after; seed 001 Exp. 1) is a
-zero-order-hold trajectory on its own output.
+zero-order-hold trajectory on its own output, in 1/s (the project's ``controller.gain`` unit).
+The seed's values are per control sample (docs/planning.md, "The gain's unit": measured both
+ways), so at a control period T the law's gains are ``0.75 / T`` and ``0.1 / T`` per second
+(:func:`seed_gains`; 22.5 and 3 /s at 30 fps).
 """
 
 from __future__ import annotations
@@ -23,6 +26,16 @@ from drake_vs.intrinsics import CameraIntrinsics
 
 SOURCES = ("plan", "reference")
 UNITS = ("normalized", "pixels")
+#: The seed's gain schedule, per control sample: the fraction of the error the law removes
+#: in one period (seed 001 section 6.5, Exp. 1).
+SEED_GAINS_PER_SAMPLE = (0.75, 0.1)
+
+
+def seed_gains(period: float, per_sample=SEED_GAINS_PER_SAMPLE) -> tuple[float, float]:
+    """The seed's per-sample gains as the law's gains in 1/s at control period ``period`` (s)."""
+    if not period > 0:
+        raise ValueError(f"period must be positive (s), got {period}")
+    return per_sample[0] / period, per_sample[1] / period
 
 
 def feature_trajectory(plan, units: str = "normalized", source: str = "plan",
@@ -43,9 +56,10 @@ def feature_trajectory(plan, units: str = "normalized", source: str = "plan",
     return PiecewisePolynomial.FirstOrderHold(plan.t, values.reshape(K, -1).T)
 
 
-def gain_schedule(duration: float, gains=(0.75, 0.1), switch_fraction: float = 0.8, start: float = 0.0
+def gain_schedule(duration: float, gains=(22.5, 3.0), switch_fraction: float = 0.8, start: float = 0.0
                   ) -> PiecewisePolynomial:
-    """Zero-order hold: ``gains[0]`` on [start, start + switch_fraction duration), then ``gains[1]``."""
+    """Zero-order hold: ``gains[0]`` on [start, start + switch_fraction duration), then ``gains[1]``
+    (1/s; the default is the seed's schedule at 30 fps)."""
     if not 0.0 < switch_fraction < 1.0:
         raise ValueError(f"switch_fraction must be in (0, 1), got {switch_fraction}")
     if not duration > 0:
@@ -55,7 +69,7 @@ def gain_schedule(duration: float, gains=(0.75, 0.1), switch_fraction: float = 0
 
 
 def plan_trajectory_source(plan, units: str = "normalized", source: str = "plan",
-                           intrinsics: CameraIntrinsics | None = None, gains=(0.75, 0.1),
+                           intrinsics: CameraIntrinsics | None = None, gains=None,
                            switch_fraction: float = 0.8) -> Diagram:
     """A diagram with the plan as outputs for the tracking controller.
 
@@ -70,8 +84,13 @@ def plan_trajectory_source(plan, units: str = "normalized", source: str = "plan"
 
     ``desired_features`` (2N) and ``desired_feature_velocities`` (2N, per second) in ``units``;
     ``desired_depths`` (N, m) the plan's feature depths (first-order hold; for
-    ``source='reference'`` the plan's too, the reference has none); ``gain`` the scalar schedule.
+    ``source='reference'`` the plan's too, the reference has none); ``gain`` the scalar schedule
+    (1/s): ``gains`` before and after ``switch_fraction`` of the plan, by default the seed's
+    per-sample gains at the plan's period (:func:`seed_gains`; pass ``seed_gains(T)`` for a
+    control period T other than the plan's).  ``intrinsics``: the controller's (believed) ones
+    for normalized units; default the plan's camera.
     """
+    gains = seed_gains(plan.period) if gains is None else gains
     xi = feature_trajectory(plan, units, source, intrinsics)
     n2 = xi.rows()
     builder = DiagramBuilder()

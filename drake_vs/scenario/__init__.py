@@ -4,11 +4,12 @@ the quantities derived from a scenario.
 A scenario is YAML loaded by ``pydrake.common.yaml.yaml_load_typed`` into
 :class:`Scenario`.  Errors name the file, the field (dotted path) and the value.  Sections:
 :mod:`.camera`, :mod:`.target`, :mod:`.poses`, :mod:`.controller`, :mod:`.simulation`,
-:mod:`.sensor`, :mod:`.robot`; loading in :mod:`.loading`.  See ``docs/scenarios.md``.
+:mod:`.sensor`, :mod:`.robot`, :mod:`.demonstrations`, :mod:`.planning`; loading in :mod:`.loading`.  See ``docs/scenarios.md``.
 """
 
 from drake_vs.scenario.camera import CameraConfig
 from drake_vs.scenario.controller import ControllerConfig
+from drake_vs.scenario.demonstrations import DemonstrationsConfig
 from drake_vs.scenario.errors import ScenarioError, Where
 from drake_vs.scenario.loading import (
     load_scenario,
@@ -19,6 +20,7 @@ from drake_vs.scenario.loading import (
     shipped_scenario_names,
     shipped_scenario_path,
 )
+from drake_vs.scenario.planning import PlanningSection, planning_config, planning_workcell
 from drake_vs.scenario.poses import Geometry, PosesConfig, checked_transform
 from drake_vs.scenario.robot import RobotConfig
 from drake_vs.scenario.schema import (
@@ -34,9 +36,10 @@ from drake_vs.scenario.simulation import SimulationConfig
 from drake_vs.scenario.target import TargetConfig
 
 __all__ = [
-    "CalibrationErrorConfig", "CameraConfig", "ControllerConfig", "Geometry", "PosesConfig", "RobotConfig",
-    "Scenario", "ScenarioError", "SensorConfig", "SimulationConfig", "TargetConfig", "Where", "believed_intrinsics",
-    "checked_transform", "derive_geometry", "ibvs_parameters", "load_scenario", "make_intrinsics",
+    "CalibrationErrorConfig", "CameraConfig", "ControllerConfig", "DemonstrationsConfig", "Geometry",
+    "PlanningSection", "PosesConfig", "RobotConfig", "Scenario", "ScenarioError", "SensorConfig", "SimulationConfig", "TargetConfig", "Where", "believed_intrinsics",
+    "checked_transform", "derive_geometry", "ibvs_parameters", "load_scenario", "make_intrinsics", "planning_config",
+    "planning_workcell",
     "resolve_scenario_path", "scenario_from_yaml", "scenario_to_yaml", "scenario_with", "shipped_scenario_names",
     "shipped_scenario_path", "target_points",
 ]

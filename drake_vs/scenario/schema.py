@@ -10,7 +10,9 @@ import numpy as np
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.scenario.camera import CameraConfig
 from drake_vs.scenario.controller import ControllerConfig
+from drake_vs.scenario.demonstrations import DemonstrationsConfig
 from drake_vs.scenario.errors import Where
+from drake_vs.scenario.planning import PlanningSection, validate_planning_sections
 from drake_vs.scenario.poses import Geometry, PosesConfig, check_points_in_front, checked_transform
 from drake_vs.scenario.robot import RobotConfig
 from drake_vs.scenario.sensor import SensorConfig
@@ -31,6 +33,8 @@ class Scenario:
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     robot: RobotConfig | None = None
     sensor: SensorConfig = field(default_factory=SensorConfig)
+    demonstrations: DemonstrationsConfig | None = None
+    planning: PlanningSection | None = None
     #: Where the scenario was loaded from (not a YAML field).
     source: str = field(default="<python>", metadata={"yaml": False})
 
@@ -46,6 +50,7 @@ class Scenario:
         p_OP = self.target.p_OP()
         self.sensor.validate(self.where("sensor"), p_OP, self.controller.period,
                              resolved_rate_arm=self.robot is not None and self.robot.resolved_rate)
+        validate_planning_sections(self)
         if self.robot is None:
             self.poses.validate(self.where("poses"), p_OP)
             return
