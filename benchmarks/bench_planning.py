@@ -25,13 +25,14 @@ import os
 import time
 
 import numpy as np
-from _timing import pin_to_one_core
 
 from drake_vs.planning import planner
 from drake_vs.planning.config import PlanningConfig
 from drake_vs.planning.kinematics import ObjectKinematics
 from drake_vs.planning.socp import StepProgram
 from drake_vs.planning.synthetic import generate_demonstrations, simulation_1
+
+from _timing import pin_to_one_core
 
 
 def _stats(seconds) -> dict:

@@ -180,7 +180,11 @@ def _plan(args) -> int:
     finally:
         progress.close()
     out = args.out if args.out is not None else Path("results") / name / "plan"
-    written = write_plan(result.plan, out, plot=not args.no_plot)
+    try:
+        written = write_plan(result.plan, out, plot=not args.no_plot)
+    except OSError as exc:
+        print(f"drake-vs: error: cannot write the plan into {out}: {exc}", file=sys.stderr)
+        return 2
     print(format_plan_summary(result, name))
     print(f"wrote      {', '.join(str(p) for p in written.values())}")
     return 0

@@ -112,6 +112,14 @@ def test_plan_without_what_it_needs_says_so(argv, message, capsys):
     assert err.startswith("drake-vs: error: ") and __import__("re").search(message, err), err
 
 
+def test_an_output_folder_that_is_a_file_is_an_error(small, tmp_path, capsys):
+    taken = tmp_path / "taken"
+    taken.write_text("not a folder")
+    assert main(["plan", str(small), "--out", str(taken), "--no-plot"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"drake-vs: error: cannot write the plan into {taken}: ") and "Traceback" not in err
+
+
 class _Terminal(io.StringIO):
     def isatty(self):
         return True

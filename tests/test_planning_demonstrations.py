@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 
 from drake_vs.planning.demonstrations import (
-    Demonstration, DemonstrationFileError, column_letter, read_demonstrations, write_demonstrations)
+    Demonstration,
+    DemonstrationFileError,
+    column_letter,
+    read_demonstrations,
+    write_demonstrations,
+)
 
 
 def _demo(K=5, N=3, pose=True, seed=0, t0=0.0):

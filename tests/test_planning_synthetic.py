@@ -5,7 +5,12 @@ import pytest
 from pydrake.common.yaml import yaml_dump_typed
 
 from drake_vs.planning.synthetic import (
-    SyntheticDemonstrationError, generate_demonstrations, load_synthetic_config, simulation_1, simulation_2)
+    SyntheticDemonstrationError,
+    generate_demonstrations,
+    load_synthetic_config,
+    simulation_1,
+    simulation_2,
+)
 from drake_vs.se3 import quaternion_from_theta_u, rotation_matrix_from_quaternion
 
 

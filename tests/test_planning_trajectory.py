@@ -62,6 +62,19 @@ def test_pixels_reference_depths_and_gain(plan):
     assert diagram.get_name() == "PlanTrajectorySource"
 
 
+def test_feed_forward_at_a_knot_is_the_rate_of_the_step_it_starts(plan):
+    """A law sampled at the knots gets step k's rate at t_k, even one ulp early (the exact
+    derivative would give step k-1's there); the rate changes half-way between knots."""
+    diagram = plan_trajectory_source(plan, units="pixels")
+    px = plan.features.reshape(len(plan.t), -1)
+    for k in range(len(plan.t) - 1):
+        rate = (px[k + 1] - px[k]) / 0.1
+        for t in (plan.t[k], np.nextafter(plan.t[k], -1.0), np.nextafter(plan.t[k], 1.0), plan.t[k] + 0.049):
+            np.testing.assert_allclose(_outputs(diagram, t)["desired_feature_velocities"], rate, rtol=1e-12)
+    for t in (np.nextafter(plan.t[-1], -1.0), plan.t[-1], plan.t[-1] + 1.0):
+        np.testing.assert_array_equal(_outputs(diagram, t)["desired_feature_velocities"], 0.0)
+
+
 def test_gain_schedule_validation():
     with pytest.raises(ValueError, match="switch_fraction must be in"):
         gain_schedule(1.0, switch_fraction=1.0)

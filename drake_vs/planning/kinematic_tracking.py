@@ -11,7 +11,8 @@ matrix, :func:`~drake_vs.planning.kinematics.object_interaction_matrix_pixels`, 
 believed intrinsics and the true depths); ``qdot = J_o(q)^+ v_o`` is held over the period (the
 project's resolved-rate loop holds the joint-rate command between frames; a perfect joint servo
 follows it).  ``xi`` is the plan's
-first-order hold and ``xi_dot`` its per-step rate (:func:`~drake_vs.planning.trajectory.feature_trajectory`).
+first-order hold and ``xi_dot`` its per-step rate, as the trajectory source outputs them
+(:func:`~drake_vs.planning.trajectory.feature_trajectory`, :func:`~drake_vs.planning.trajectory.feed_forward_trajectory`).
 
 The Drake arm loop (issue 10, phase 2b) adds
 the dynamics, the differential IK's limits and the rendered camera.
@@ -25,7 +26,7 @@ import numpy as np
 
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.planning.kinematics import ObjectKinematics, object_interaction_matrix_pixels
-from drake_vs.planning.trajectory import feature_trajectory
+from drake_vs.planning.trajectory import feature_trajectory, feed_forward_trajectory
 
 
 @dataclass(frozen=True)
@@ -79,7 +80,7 @@ def track_kinematically(plan, gains_per_second=(22.5, 3.0), switch_fraction: flo
     believed = believed or cell.intrinsics
     kinematics = ObjectKinematics(cell.arm(), cell.intrinsics, cell.points_O)
     xi = feature_trajectory(plan, units="pixels", source=source)
-    xi_dot = xi.derivative(1)
+    xi_dot = feed_forward_trajectory(xi)
     t0, end = float(plan.t[0]), float(plan.t[-1])
     q = np.array(plan.q[0] if q_start is None else q_start, dtype=float)
     times = t0 + period * np.arange(int(round((plan.duration + extra) / period)) + 1)
@@ -87,7 +88,7 @@ def track_kinematically(plan, gains_per_second=(22.5, 3.0), switch_fraction: flo
     for t in times:
         state = kinematics.state(q)
         e = state.pixels.ravel() - xi.value(min(t, end)).ravel()
-        feed_forward = xi_dot.value(t).ravel() if t < end - 1e-9 else 0.0
+        feed_forward = xi_dot.value(t).ravel()
         k = gains_per_second[0] if t < t0 + switch_fraction * plan.duration - 1e-9 else gains_per_second[1]
         L_hat = object_interaction_matrix_pixels(state.pixels, state.depths, state.r_C, believed)
         v = np.linalg.pinv(L_hat) @ (feed_forward - k * e)
@@ -97,3 +98,44 @@ def track_kinematically(plan, gains_per_second=(22.5, 3.0), switch_fraction: flo
         joints.append(q.copy())
         q = q + period * qdot
     return KinematicTracking(times, np.array(errors), np.array(pixels), np.array(joints), end)
+
+
+#: The disturbances of the gain-unit study: a start offset (0.5 deg on joints 1 and 2, about
+#: 16 px) and the seed's calibration error of section 6.5.3 (+10 % on fx, fy, cx, cy).
+START_OFFSET_DEG = (0.5, 0.5, 0.0, 0.0, 0.0, 0.0)
+CALIBRATION_ERROR = 0.10
+
+
+def gain_unit_study(plan, period: float = 1 / 30, per_sample=(0.75, 0.1)) -> list[dict]:
+    """The seed's gains read per second (``per_sample`` as 1/s) and per sample (``/ period``),
+    tracking ``plan`` nominally, from an offset start, with a calibration error, and with both:
+    one row per case and reading (RMS during the plan, error at its end and one second later,
+    lowest v, all in px)."""
+    K = plan.workcell.intrinsics
+    s = 1.0 + CALIBRATION_ERROR
+    believed = CameraIntrinsics(fx=s * K.fx, fy=s * K.fy, cx=s * K.cx, cy=s * K.cy, width=K.width, height=K.height)
+    offset = plan.q[0] + np.radians(START_OFFSET_DEG)
+    cases = {"nominal": {}, "start offset": {"q_start": offset}, "intrinsics +10 %": {"believed": believed},
+             "both": {"q_start": offset, "believed": believed}}
+    readings = {"per second": tuple(per_sample), "per sample": (per_sample[0] / period, per_sample[1] / period)}
+    rows = []
+    for case, options in cases.items():
+        for reading, gains in readings.items():
+            run = track_kinematically(plan, gains, period=period, **options)
+            rows.append({"case": case, "reading": reading, "rms_px": run.rms_during_plan(),
+                         "end_px": run.error_at(plan.t[-1]), "end_plus_1s_px": run.error_at(plan.t[-1] + 1.0),
+                         "lowest_v_px": run.lowest_v()})
+    return rows
+
+
+if __name__ == "__main__":  # python -m drake_vs.planning.kinematic_tracking: the table of docs/planning.md
+    from drake_vs.planning.planner import make_plan
+    from drake_vs.planning.synthetic import generate_demonstrations, simulation_1, simulation_2
+
+    print("| plan | case | lambda read | RMS (px) | at the end (px) | 1 s later (px) | lowest v (px) |")
+    print("|---|---|---|---|---|---|---|")
+    for name, config in (("Sim 1", simulation_1()), ("Sim 2", simulation_2())):
+        generated = generate_demonstrations(config)
+        for r in gain_unit_study(make_plan(generated.demonstrations, workcell=generated.workcell)):
+            print(f"| {name} | {r['case']} | {r['reading']} | {r['rms_px']:.3f} | {r['end_px']:.3f} | "
+                  f"{r['end_plus_1s_px']:.3f} | {r['lowest_v_px']:.2f} |")

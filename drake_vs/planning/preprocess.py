@@ -25,10 +25,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from drake_vs.planning.demonstrations import Demonstration
 from scipy.spatial.transform import Rotation
 
+from drake_vs.planning.demonstrations import Demonstration
 from drake_vs.se3 import quaternion_from_theta_u, rotation_matrix_from_quaternion
 
 

@@ -3,10 +3,13 @@
 The tracking law of seed 001 section 6.5 is ``v = L_hat^+ (xi_dot - lambda e)``, ``e = s - xi(t)``:
 the controller needs the desired features ``xi(t)`` and, as feed-forward, their rate
 ``xi_dot(t)``.  The plan's features are joined by straight segments (Drake's first-order-hold
-``PiecewisePolynomial``), whose derivative is the plan's own per-step rate
-``(xi_{k+1} - xi_k) / dt``, constant over each planning step [t_k, t_k+1) (the step the plan's
-twist is held over).  Before the first knot and after the last the value is held and the rate
-is zero (``TrajectorySource``'s ``zero_derivatives_beyond_limits``).
+``PiecewisePolynomial``); the feed-forward is the plan's own per-step rate
+``(xi_{k+1} - xi_k) / dt``, the rate of the step the plan's twist is held over.  It is a
+zero-order hold whose steps change half-way between knots, on [t_k - dt/2, t_k+1 - dt/2): a law
+sampled at the knots (the arm loop samples every frame, and the plan's period is the frame
+period) gets step k's rate at t_k whichever side of the knot its floating-point sample time
+falls (the exact derivative of the first-order hold switches at the knot itself, so a sample one
+ulp early would get step k-1's).  After the last knot the value is held and the rate is zero.
 
 The gain schedule (lambda = 0.75 for the first 4/5 of the plan, 0.1 after; seed 001 Exp. 1) is a
 zero-order-hold trajectory on its own output, in 1/s (the project's ``controller.gain`` unit).
@@ -19,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, TrajectorySource
+from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_vs.intrinsics import CameraIntrinsics
@@ -54,6 +57,17 @@ def feature_trajectory(plan, units: str = "normalized", source: str = "plan",
         values = pixels
     K = len(plan.t)
     return PiecewisePolynomial.FirstOrderHold(plan.t, values.reshape(K, -1).T)
+
+
+def feed_forward_trajectory(xi: PiecewisePolynomial) -> PiecewisePolynomial:
+    """The per-step rates of the first-order hold ``xi``, held on [t_k - dt_k-1/2, t_k+1 - dt_k/2)
+    (step 0 from t_0, zero from half-way into the last step; see the module docstring)."""
+    t = np.asarray(xi.get_segment_times())
+    values = np.column_stack([xi.value(tk).ravel() for tk in t])
+    rates = np.diff(values, axis=1) / np.diff(t)
+    breaks = np.r_[t[0], 0.5 * (t[:-1] + t[1:]), t[-1]]
+    zeros = np.zeros((values.shape[0], 2))
+    return PiecewisePolynomial.ZeroOrderHold(breaks, np.hstack([rates, zeros]))
 
 
 def gain_schedule(duration: float, gains=(22.5, 3.0), switch_fraction: float = 0.8, start: float = 0.0
@@ -92,14 +106,11 @@ def plan_trajectory_source(plan, units: str = "normalized", source: str = "plan"
     """
     gains = seed_gains(plan.period) if gains is None else gains
     xi = feature_trajectory(plan, units, source, intrinsics)
-    n2 = xi.rows()
     builder = DiagramBuilder()
-    features = builder.AddNamedSystem("features", TrajectorySource(xi, output_derivative_order=1,
-                                                                   zero_derivatives_beyond_limits=True))
-    split = builder.AddNamedSystem("split", Demultiplexer([n2, n2]))
-    builder.Connect(features.get_output_port(), split.get_input_port())
-    builder.ExportOutput(split.get_output_port(0), "desired_features")
-    builder.ExportOutput(split.get_output_port(1), "desired_feature_velocities")
+    features = builder.AddNamedSystem("features", TrajectorySource(xi))
+    builder.ExportOutput(features.get_output_port(), "desired_features")
+    rates = builder.AddNamedSystem("feature_velocities", TrajectorySource(feed_forward_trajectory(xi)))
+    builder.ExportOutput(rates.get_output_port(), "desired_feature_velocities")
     depths = builder.AddNamedSystem("depths", TrajectorySource(PiecewisePolynomial.FirstOrderHold(plan.t, plan.depths.T)))
     builder.ExportOutput(depths.get_output_port(), "desired_depths")
     gain = builder.AddNamedSystem("gain", TrajectorySource(gain_schedule(plan.duration, gains, switch_fraction,
