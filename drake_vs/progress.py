@@ -6,6 +6,7 @@ file or a test sees nothing; the results summary stays on stdout.
 * :class:`SimulationBar` -- simulated time against the run's end time; a
   :class:`~drake_vs.systems.simulation_progress.SimulationProgress` system (or a Simulator
   monitor) calls :meth:`SimulationBar.update_to` at the controller's rate.
+* :class:`StepProgress` -- a counted task (planning steps): called with ``(done, total)``.
 * :class:`CountingStream` -- adapts code that reports progress as text lines ending in
   ``"k/n runs ..."`` on a stream (``drake_vs.analysis.region``'s sweep) to a tqdm bar.
 """
@@ -88,3 +89,42 @@ class CountingStream:
         if self.bar is not None:
             self.bar.close()
             self.bar = None
+
+
+class StepProgress:
+    """Call with ``(done, total)`` after each step; :meth:`close` when finished.
+
+    Args:
+        label: what is counted (``"planning"``).
+        stream: where to write (default ``sys.stderr`` at construction).
+        use_tqdm: None: a tqdm bar; False: a line per 10 % instead.
+    """
+
+    def __init__(self, label: str, stream=None, use_tqdm: bool | None = None):
+        self.label = label
+        self.stream = sys.stderr if stream is None else stream
+        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._bar = None
+        self._done = 0
+        self._tenths = 0
+        self._tqdm = tqdm if (self.enabled and use_tqdm is not False) else None
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled or total <= 0:
+            return
+        if self._tqdm is not None:
+            if self._bar is None:
+                self._bar = self._tqdm(total=total, desc=self.label, unit="step", file=self.stream, leave=False)
+            self._bar.update(done - self._done)
+            self._done = done
+            return
+        tenths = min(10, 10 * done // total)
+        if tenths > self._tenths:
+            self._tenths = tenths
+            self.stream.write(f"{self.label}: {10 * tenths:3d} % ({done}/{total})\n")
+            self.stream.flush()
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
