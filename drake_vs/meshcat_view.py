@@ -123,7 +123,10 @@ def _add_arm_scene(builder: DiagramBuilder, loop, meshcat: Meshcat):
 
 def _aim_camera(meshcat: Meshcat, log) -> None:
     """Point the viewer at the middle of the camera path and the target, from far enough
-    back to see both (Meshcat's default view looks at the world origin)."""
+    back to see both (Meshcat's default view looks at the world origin).  A log with no
+    row (a run stopped before its first sample) keeps Meshcat's default view."""
+    if len(log.t) == 0:
+        return
     points = np.vstack([log.pose_WC[:, 4:], transform(log.pose_WO[-1], log.p_OP)])
     centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
     size = max(float(np.ptp(points, axis=0).max()), 0.3)

@@ -81,17 +81,24 @@ def test_analyze_refuses_a_sweep_too_large_to_finish(capsys):
 
 def test_sigint_to_a_rendered_run_keeps_the_log_and_says_interrupted(tmp_path):
     """Ctrl-C in the middle of the default demo: log.csv and summary.json are written, the
-    verdict is interrupted, the exit code 130, and no traceback reaches the terminal."""
+    verdict is interrupted, the exit code 130, and no traceback reaches the terminal.  The demo
+    runs here without an end (duration 1000 s, stop tolerance 0), so the signal always lands
+    mid-run however fast the machine is."""
     import json
 
+    endless = (shipped_scenario_path("puma_rendered").read_text()
+               .replace("  duration: 20.0", "  duration: 1000.0").replace("  stop_tolerance: 2.0e-4", "  stop_tolerance: 0.0"))
+    assert "1000.0" in endless and "stop_tolerance: 0.0" in endless
+    scenario = tmp_path / "endless.yaml"
+    scenario.write_text(endless)
     out = tmp_path / "run"
     exe = Path(sys.executable).with_name("drake-vs")
-    process = subprocess.Popen([str(exe), "simulate", "puma_rendered", "--out", str(out), "--no-plot"],
+    process = subprocess.Popen([str(exe), "simulate", str(scenario), "--out", str(out), "--no-plot"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 300
     while time.time() < deadline and not _run_started(process):
         time.sleep(0.5)
-    time.sleep(20.0)  # some frames into the run
+    time.sleep(10.0)  # some frames into the run
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=300)
     assert process.returncode == 130, stderr

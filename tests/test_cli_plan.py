@@ -4,8 +4,6 @@ traceback); progress on a terminal only."""
 
 import io
 import json
-import sys
-import types
 
 import numpy as np
 import pytest
@@ -13,6 +11,7 @@ import pytest
 from drake_vs.cli import main
 from drake_vs.planning import load_plan, write_demonstrations
 from drake_vs.planning.plan_io import plan_columns
+from drake_vs import progress as progress_module
 from drake_vs.progress import StepProgress
 from drake_vs.scenario import scenario_from_yaml, shipped_scenario_path
 from drake_vs.scenario_planning import scenario_demonstrations
@@ -149,7 +148,7 @@ def test_progress_uses_tqdm_when_it_is_importable(monkeypatch):
         def close(self):
             self.closed = True
 
-    monkeypatch.setitem(sys.modules, "tqdm", types.SimpleNamespace(tqdm=FakeBar))
+    monkeypatch.setattr(progress_module, "tqdm", FakeBar)
     stream = _Terminal()
     progress = StepProgress("planning", stream)
     for k in range(1, 19):

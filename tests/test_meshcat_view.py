@@ -87,7 +87,9 @@ def test_replay_renders_the_robot_in_headless_chromium(tmp_path, arm_run):
     replay = write_replay(arm_run, tmp_path / "replay.html")
     empty = tmp_path / "empty.html"
     empty.write_text(Meshcat().StaticHtml())
-    shot = screenshot(replay, tmp_path / "replay.png")
+    # A virtual-time budget shorter than the recorded 0.4 s: Chromium 156 never returns when the
+    # budget outlasts a Meshcat animation (seen with 450 ms and more; 300 ms takes ~6 s).
+    shot = screenshot(replay, tmp_path / "replay.png", budget_ms=300)
     blank = screenshot(empty, tmp_path / "empty.png")
     assert shot.reshape(-1, 3).std(axis=0).max() > 5, "the screenshot is uniform"
     changed = np.abs(shot.astype(int) - blank.astype(int)).max(axis=2) > 30
