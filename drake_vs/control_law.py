@@ -177,6 +177,8 @@ def saturate_twist(V_C, max_linear_speed: float | None, max_angular_speed: float
     twist = V_C
     if max_linear_speed is None and max_angular_speed is None:
         return twist
+    if np.asarray(twist).dtype == object:  # AutoDiffXd (Linearize): the same factor, differentiated
+        return _saturate_autodiff(np.asarray(twist), max_linear_speed, max_angular_speed)
     factor = 1.0
     if max_linear_speed is not None:
         n = float(np.linalg.norm(np.asarray(twist[:3], dtype=float)))
@@ -187,6 +189,21 @@ def saturate_twist(V_C, max_linear_speed: float | None, max_angular_speed: float
         if n > max_angular_speed:
             factor = min(factor, max_angular_speed / n)
     return twist * factor if factor < 1.0 else twist
+
+
+def _saturate_autodiff(twist: np.ndarray, max_linear_speed: float | None, max_angular_speed: float | None):
+    """:func:`saturate_twist` for AutoDiffXd entries: the binding bound is chosen on the values,
+    and the factor ``bound / |part|`` keeps its derivatives (the saturated law's Jacobian)."""
+    from pydrake.math import sqrt as ad_sqrt
+
+    best, factor = 1.0, None
+    for part, bound in ((twist[:3], max_linear_speed), (twist[3:], max_angular_speed)):
+        if bound is None:
+            continue
+        n = float(np.linalg.norm([entry.value() for entry in part]))
+        if n > bound and bound / n < best:
+            best, factor = bound / n, bound / ad_sqrt(sum(entry * entry for entry in part))
+    return twist if factor is None else twist * factor
 
 
 def ibvs_twist(

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from drake_vs.cli import main
@@ -133,3 +134,46 @@ def test_a_run_interrupted_before_its_first_sample_still_has_an_honest_summary(t
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())  # strict JSON: NaN written as null
     assert summary["verdict"] == "interrupted" and summary["rows"] == 0 and summary["final_error_norm"] is None
     assert "no sample was logged" in summary["reason"]
+
+
+def _tutorial_with(tmp_path, name, old, new):
+    text = BASE.replace(old, new)
+    assert text != BASE, old
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("points", ["[[-0.1, 0.0, 0.0], [0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.2, 0.0, 0.0]]",
+                                    "[[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0]]"])
+def test_analyze_states_what_a_singular_goal_forbids(tmp_path, capsys, points):
+    """Collinear or coincident points: simulate judges the run singular; analyze reports the
+    local conditions and the sweep, and says why it did not linearize (rank of L* < 6)."""
+    import json
+
+    line = next(x for x in BASE.splitlines() if x.strip().startswith("points:"))
+    path = _tutorial_with(tmp_path, "singular.yaml", line, f"  points: {points}")
+    out = tmp_path / "report"
+    assert main(["analyze", str(path), "--out", str(out), "--rolls", "3", "--depths", "2"]) == 0
+    report = json.loads((out / "stability.json").read_text())
+    skipped = report["not_analysed"]
+    assert set(skipped) == {"continuous_linearization", "sampled_linearization"}
+    assert all("rank 5 < 6" in reason for reason in skipped.values())
+    assert "continuous_linearization" not in report and report["local"]["rank"] == 5
+    assert "## Not analysed" in (out / "stability.md").read_text() and not (out / "eigenvalues.png").exists()
+    assert report["region_of_attraction"]["runs"] == 3 * 2 * 3
+
+
+def test_analyze_linearizes_a_saturated_law(tmp_path):
+    """Speed bounds (inactive at the goal, where the twist is zero) leave the linearization
+    exactly that of the unbounded law: the eigenvalues are -lambda (x6) for tutorial4pts."""
+    import json
+
+    path = _tutorial_with(tmp_path, "bounded.yaml", "controller:\n", "controller:\n  max_linear_speed: 0.5\n"
+                          "  max_angular_speed: 0.5\n")
+    out = tmp_path / "report"
+    assert main(["analyze", str(path), "--out", str(out), "--rolls", "3", "--depths", "2"]) == 0
+    report = json.loads((out / "stability.json").read_text())
+    assert report["not_analysed"] == {}
+    eigenvalues = np.array(report["continuous_linearization"]["eigenvalues"])
+    np.testing.assert_allclose(eigenvalues[:, 0], -0.5, atol=1e-9)

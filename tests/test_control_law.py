@@ -68,3 +68,21 @@ def test_saturation_keeps_direction():
     np.testing.assert_allclose(out, twist * 0.5)  # the angular bound binds
     assert saturate_twist(twist, None, None) is twist
     np.testing.assert_array_equal(saturate_twist(twist, 10.0, 10.0), twist)
+
+
+def test_saturation_differentiates_through_autodiff():
+    """AutoDiffXd twists (Linearize) are scaled by the same factor as floats, and the factor's
+    derivative is that of bound / |v|: compared with central finite differences of the float
+    path, with the linear bound active, the angular one active, and neither."""
+    from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
+
+    rng = np.random.default_rng(3)
+    base = rng.normal(size=6)
+    for bounds in ((0.25, None), (None, 0.3), (10.0, 10.0)):
+        ad = saturate_twist(InitializeAutoDiff(base).ravel(), *bounds)
+        assert isinstance(ad[0], AutoDiffXd)
+        np.testing.assert_allclose(ExtractValue(ad).ravel(), saturate_twist(base, *bounds), rtol=1e-15)
+        h = 1e-6
+        fd = np.column_stack([(saturate_twist(base + h * e, *bounds) - saturate_twist(base - h * e, *bounds)) / (2 * h)
+                              for e in np.eye(6)])
+        np.testing.assert_allclose(ExtractGradient(ad), fd, atol=1e-8)

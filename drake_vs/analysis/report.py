@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +36,8 @@ class StabilityReport:
     lyapunov: LyapunovCheck
     region: SweepResult | None
     arm: object | None = None
+    #: What could not be analysed, and why: section name -> reason (also in the report).
+    skipped: dict[str, str] = field(default_factory=dict)
 
     def to_json_dict(self) -> dict:
         out: dict = {
@@ -54,6 +56,7 @@ class StabilityReport:
             out["sampled_linearization"] = _sampled_json(self.sampled)
         if self.region is not None:
             out["region_of_attraction"] = self.region.to_json_dict()
+        out["not_analysed"] = dict(self.skipped)
         return out
 
     def markdown(self) -> str:
@@ -65,6 +68,9 @@ class StabilityReport:
             "",
         ]
         lines += _local_markdown(self.local)
+        if self.skipped:
+            lines += ["", "## Not analysed", ""]
+            lines += [f"- {_SECTION_TITLES.get(name, name)}: {reason}" for name, reason in self.skipped.items()]
         if self.continuous is not None:
             lines += _continuous_markdown(self.continuous)
         if self.arm is not None:
@@ -231,26 +237,71 @@ def _region_markdown(rg: SweepResult) -> list[str]:
     return lines
 
 
+_SECTION_TITLES = {
+    "continuous_linearization": "continuous closed loop linearized at the goal",
+    "sampled_linearization": "sampled loop's one-period map",
+    "arm_linearization": "arm loop linearized at the goal",
+    "region_of_attraction": "region of attraction",
+}
+
+#: Failures of one analysis step that the report states instead of raising: a linearization that
+#: Drake cannot take, a singular matrix, an equilibrium that is not one.
+_ANALYSIS_FAILURES = (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError)
+
+
+def _attempt(skipped: dict[str, str], section: str, compute):
+    """``compute()``, or None with the reason recorded in ``skipped[section]``."""
+    try:
+        return compute()
+    except _ANALYSIS_FAILURES as error:
+        skipped[section] = f"not computed: {type(error).__name__}: {error}"
+        return None
+
+
+def _rank_deficient_reason(local: LocalConditions) -> str | None:
+    if local.rank >= 6:
+        return None
+    return (f"skipped: L* has rank {local.rank} < 6 at the goal (condition number {local.condition_number:.3g}), "
+            "so the goal is not an isolated equilibrium of the closed loop (the pose is not observable from "
+            "these features: collinear or coincident points?) and a linearization there says nothing")
+
+
 def analyze(scenario: Scenario, sweep: SweepSpec | None = SweepSpec(), processes: int | None = None,
             progress=None) -> StabilityReport:
-    """The stability report of a scenario (a sweep only for kinematic scenarios)."""
+    """The stability report of a scenario (a sweep only for kinematic scenarios).  What cannot be
+    analysed (a rank-deficient goal, a linearization that fails) is named in ``skipped`` with the
+    reason, and the rest of the report is still computed."""
     params = ibvs_parameters(scenario)
-    if scenario.robot is not None:
-        loop = build_loop(scenario)
-        local = local_conditions(loop.desired_features, loop.desired_depths, params.gain, params.depth_mode,
-                                 params.constant_depth)
-        run = simulate(scenario, loop=loop)
-        return StabilityReport(scenario, local, None, None, run, lyapunov_along_run(run.log, True), None,
-                               arm=linearize_arm_loop(scenario))
+    skipped: dict[str, str] = {}
     loop = build_loop(scenario)
     local = local_conditions(loop.desired_features, loop.desired_depths, params.gain, params.depth_mode,
                              params.constant_depth)
-    continuous = linearize_continuous_loop(scenario)
-    sampled = linearize_sampled_loop(scenario) if params.sampled else None
+    deficient = _rank_deficient_reason(local)
+    if scenario.robot is not None:
+        run = simulate(scenario, loop=loop)
+        arm = None
+        if deficient:
+            skipped["arm_linearization"] = deficient
+        else:
+            arm = _attempt(skipped, "arm_linearization", lambda: linearize_arm_loop(scenario))
+        return StabilityReport(scenario, local, None, None, run, lyapunov_along_run(run.log, True), None,
+                               arm=arm, skipped=skipped)
+    continuous = sampled = None
+    if deficient:
+        skipped["continuous_linearization"] = deficient
+        if params.sampled:
+            skipped["sampled_linearization"] = deficient
+    else:
+        continuous = _attempt(skipped, "continuous_linearization", lambda: linearize_continuous_loop(scenario))
+        if params.sampled:
+            sampled = _attempt(skipped, "sampled_linearization", lambda: linearize_sampled_loop(scenario))
     run = simulate(scenario)
     lyapunov = lyapunov_along_run(run.log, params.sampled)
-    region = run_sweep(scenario, sweep, processes=processes, progress=progress) if sweep is not None else None
-    return StabilityReport(scenario, local, continuous, sampled, run, lyapunov, region)
+    region = None
+    if sweep is not None:
+        region = _attempt(skipped, "region_of_attraction",
+                          lambda: run_sweep(scenario, sweep, processes=processes, progress=progress))
+    return StabilityReport(scenario, local, continuous, sampled, run, lyapunov, region, skipped=skipped)
 
 
 def write_report(report: StabilityReport, out: Path) -> list[Path]:
@@ -259,16 +310,17 @@ def write_report(report: StabilityReport, out: Path) -> list[Path]:
     write_json(out / "stability.json", report.to_json_dict())
     (out / "stability.md").write_text(report.markdown())
     written = [out / "stability.json", out / "stability.md"]
-    _plot_eigenvalues(report, out / "eigenvalues.png")
+    if _plot_eigenvalues(report, out / "eigenvalues.png"):
+        written.append(out / "eigenvalues.png")
     _plot_lyapunov(report, out / "lyapunov.png")
-    written += [out / "eigenvalues.png", out / "lyapunov.png"]
+    written.append(out / "lyapunov.png")
     if report.region is not None:
         plot_region(report.region, out / "region.png", title=f"{report.scenario.name}: region of attraction")
         written.append(out / "region.png")
     return written
 
 
-def _plot_eigenvalues(report: StabilityReport, path: Path) -> None:
+def _plot_eigenvalues(report: StabilityReport, path: Path) -> bool:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -279,6 +331,8 @@ def _plot_eigenvalues(report: StabilityReport, path: Path) -> None:
     discrete = report.sampled.eigenvalues if report.sampled is not None else (
         report.arm.eigenvalues if report.arm is not None and report.arm.kind == "one_frame_map" else None)
     panels = [p for p in (continuous, discrete) if p is not None]
+    if not panels:  # nothing linearized (see the report's "Not analysed")
+        return False
     fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4.5), squeeze=False)
     column = 0
     if continuous is not None:
@@ -302,6 +356,7 @@ def _plot_eigenvalues(report: StabilityReport, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+    return True
 
 
 def _plot_lyapunov(report: StabilityReport, path: Path) -> None:
