@@ -1,9 +1,11 @@
 """Reading scenario files: bad bytes, empty files, repeated keys, alias bombs and bad names are
 errors naming the file and the place, never a traceback or a hang."""
 
+import re
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from drake_vs.scenario import ScenarioError, load_scenario, scenario_from_yaml, shipped_scenario_path
@@ -78,3 +80,36 @@ def test_a_huge_value_is_shown_short_in_the_message():
     with pytest.raises(ScenarioError) as info:
         scenario_from_yaml(text, "long.yaml")
     assert "controller.gain: expected a number" in str(info.value) and len(str(info.value)) < 400
+
+
+@pytest.mark.parametrize("dotted, value, message", [
+    ("simulation.duration", float("inf"), "simulation.duration: must be a finite number, got inf"),
+    ("controller.gain", "0.5", "controller.gain: expected a number, got '0.5'"),
+    ("controller.gain", [0.5], "controller.gain: expected a number, got [0.5]"),
+    ("target.points", 5, "target.points: expected a list, got 5"),
+    ("target.points", [[0, 0, 0], [0.1, 0, "x"]], "target.points[1][2]: expected a number"),
+    ("controller", 3, "controller: expected a ControllerConfig section, got 3"),
+    ("controller.gian", 1.0, "unknown field 'controller.gian'; did you mean 'controller.gain'?"),
+    ("robot.kp", 1.0, "robot.kp: this scenario has no 'robot' section"),
+    ("camera.fx", 1e300, "camera.fx: 1e300 px is outside its range"),
+    ("poses.X_CO_desired", 5, "poses.X_CO_desired: expected a pose"),
+])
+def test_the_python_api_validates_as_the_loader_does(dotted, value, message):
+    """scenario_with refuses what a YAML file could not hold, with the same kind of message
+    naming the dotted field; the loader's own message for the same mistake in a file agrees."""
+    from drake_vs.scenario import ScenarioError, load_scenario, scenario_with
+
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        scenario_with(load_scenario("tutorial4pts"), **{dotted: value})
+
+
+def test_the_python_api_widens_ints_and_takes_arrays():
+    from pydrake.math import RigidTransform
+
+    from drake_vs.scenario import load_scenario, scenario_with
+
+    points = np.array([[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0, 0.1, 0]])
+    s = scenario_with(load_scenario("tutorial4pts"), **{"controller.gain": 1, "target.points": points,
+                                                       "poses.X_CO_desired": RigidTransform([0, 0, 0.6])})
+    assert isinstance(s.controller.gain, float) and s.target.points == points.tolist()
+    np.testing.assert_allclose(s.poses.X_CO_desired.GetDeterministicValue().translation(), [0, 0, 0.6])

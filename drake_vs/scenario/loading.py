@@ -102,18 +102,70 @@ def scenario_to_yaml(scenario: Scenario) -> str:
 def scenario_with(scenario: Scenario, **changes) -> Scenario:
     """A copy with dotted-path fields replaced, e.g.
     ``scenario_with(s, **{"controller.depth": "mean", "controller.period": 0.0})``.
-    The copy is validated."""
+
+    The copy is validated exactly as a loaded file is: an unknown field, a value of the wrong
+    type (text for a number, a number for a list), NaN or inf, or a value outside the field's
+    range is a :class:`ScenarioError` naming the dotted field."""
+    source = scenario.source or "<scenario>"
     new = copy.deepcopy(scenario)
     for dotted, value in changes.items():
-        obj = new
+        obj, walked = new, ""
         *parents, last = dotted.split(".")
         for name in parents:
-            obj = getattr(obj, name)
-        if not hasattr(obj, last):
-            raise ScenarioError(f"{scenario.source}: unknown field '{dotted}'")
-        setattr(obj, last, value)
+            if obj is None:
+                raise ScenarioError(f"{source}: {dotted}: this scenario has no '{walked[:-1]}' section")
+            if name not in schema_fields(type(obj)):
+                raise ScenarioError(f"{source}: unknown field '{dotted}' (no '{walked}{name}')")
+            obj, walked = getattr(obj, name), f"{walked}{name}."
+        if obj is None:
+            raise ScenarioError(f"{source}: {dotted}: this scenario has no '{walked[:-1]}' section")
+        fields = schema_fields(type(obj))
+        if last not in fields:
+            close = difflib.get_close_matches(last, list(fields), n=1)
+            hint = f"; did you mean '{walked}{close[0]}'?" if close else ""
+            raise ScenarioError(f"{source}: unknown field '{dotted}'{hint}")
+        setattr(obj, last, _api_value(value, fields[last], source, dotted))
+    check_finite(new, source)
     new.validate()
     return new
+
+
+def _api_value(value, hint, source: str, where: str):
+    """A value given through the Python API, checked against the field's type as the loader
+    checks YAML (text is not a number here: YAML's ``1e-6`` string quirk does not apply), with
+    ints widened to floats for float fields."""
+    section = _schema_of(hint)
+    if _is_transform_hint(hint):
+        from pydrake.math import RigidTransform
+
+        if isinstance(value, RigidTransform):
+            return Transform(value)
+        if not isinstance(value, Transform) and not (value is None and type(None) in typing.get_args(hint)):
+            raise ScenarioError(f"{source}: {where}: expected a pose (pydrake.schema.Transform or RigidTransform), "
+                                f"got {short_repr(value)}")
+        return value
+    if section is not None:
+        if not isinstance(value, section) and not (value is None and type(None) in typing.get_args(hint)):
+            raise ScenarioError(f"{source}: {where}: expected a {section.__name__} section, got {short_repr(value)}")
+        return value  # its own validate() checks it
+    if isinstance(value, str) and _number_hint(hint):
+        raise ScenarioError(f"{source}: {where}: expected a number, got {short_repr(value)}")
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    elif isinstance(value, tuple):
+        value = list(value)
+    elif isinstance(value, np.generic):
+        value = value.item()
+    check_value_type(value, hint, source, where)
+    return float(value) if _number_hint(hint) and isinstance(value, int) else value
+
+
+def _number_hint(hint) -> bool:
+    return hint is float or float in typing.get_args(hint) and typing.get_origin(hint) is not list
+
+
+def _is_transform_hint(hint) -> bool:
+    return hint is Transform or Transform in typing.get_args(hint)
 
 
 # --------------------------------------------------------------------------- schema walk
