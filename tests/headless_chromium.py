@@ -39,14 +39,21 @@ def _run(page: Path, extra: list[str], timeout: float = 120) -> subprocess.Compl
                               capture_output=True, text=True, timeout=timeout, check=True)
 
 
-def screenshot(page: Path, out: Path, size=(1000, 700), budget_ms: int = 1500) -> np.ndarray:
+def screenshot(page: Path, out: Path, size=(1000, 700), budget_ms: int = 1500, wall_fallback_ms: int = 20000) -> np.ndarray:
     """Screenshot of ``page`` after ``budget_ms`` of *virtual* time (scripts, data fetches and
     WebGL frames included), as an (H, W, 3) uint8 array; also saved to ``out``.  Virtual time
     makes it independent of the machine's load: a wall-clock ``--timeout`` took the picture
-    before Meshcat had drawn anything on a loaded machine."""
+    before Meshcat had drawn anything on a loaded machine.  But Chromium 156 sometimes never
+    returns with a virtual-time budget on a page that plays a Meshcat animation (seen at any
+    budget on a loaded machine): after 60 s the picture is taken again after ``wall_fallback_ms``
+    of wall-clock time instead."""
     from PIL import Image
 
-    _run(page, [f"--window-size={size[0]},{size[1]}", f"--virtual-time-budget={budget_ms}", f"--screenshot={out}"])
+    window = f"--window-size={size[0]},{size[1]}"
+    try:
+        _run(page, [window, f"--virtual-time-budget={budget_ms}", f"--screenshot={out}"], timeout=60)
+    except subprocess.TimeoutExpired:
+        _run(page, [window, f"--timeout={wall_fallback_ms}", f"--screenshot={out}"], timeout=wall_fallback_ms / 1e3 + 120)
     return np.asarray(Image.open(out).convert("RGB"))
 
 

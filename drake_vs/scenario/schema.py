@@ -47,6 +47,10 @@ class Scenario:
         self.target.validate(self.where("target"), has_robot=self.robot is not None)
         self.controller.validate(self.where("controller"))
         self.simulation.validate(self.where("simulation"), (self.camera.width, self.camera.height))
+        if self.controller.period > self.simulation.duration:
+            self.where("controller.period").fail(
+                f"{self.controller.period:g} s is longer than simulation.duration ({self.simulation.duration:g} s): "
+                "the run would end before the law's first period")
         p_OP = self.target.p_OP()
         self.sensor.validate(self.where("sensor"), p_OP, self.controller.period,
                              resolved_rate_arm=self.robot is not None and self.robot.resolved_rate)
