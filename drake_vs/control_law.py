@@ -1,4 +1,5 @@
-"""The image-based visual servoing law ``v = -lambda L^+ (s - s*)`` as a plain function.
+"""The image-based visual servoing law ``v = -lambda L^+ (s - s*)`` as a plain function, and its
+tracking form with feed-forward ``v = L^+ (xi_dot - lambda (s - xi))`` (seed 001 section 6.5).
 
 Everything is in normalized image coordinates and the camera frame C: features
 ``s = (x0, y0, x1, y1, ...)``, depths Z (m), and the output camera twist ``[v; w]``
@@ -201,14 +202,21 @@ def ibvs_twist(
     max_linear_speed: float | None = None,
     max_angular_speed: float | None = None,
     constant_depth: float | None = None,
+    feature_velocity=None,
 ):
-    """Camera twist ``[v; w]`` (in C) of the IBVS law ``-gain * L_hat^+ (s - s*)``.
+    """Camera twist ``[v; w]`` (in C) of the IBVS law ``-gain * L_hat^+ (s - s*)``, or with a
+    feed-forward ``feature_velocity`` the tracking law of seed 001 section 6.5,
+    ``L_hat^+ (xi_dot - gain (s - xi))`` (``s_desired`` is then xi(t)).
 
     Args:
         s, s_desired: (2N,) current and desired normalized features.
         Z, Z_desired: (N,) current and desired depths (m).
         gain: lambda (1/s), positive.
         constant_depth: the assumed depth (m) of the ``constant`` depth mode.
+        feature_velocity: None, or (2N,) xi_dot, the desired features' rate (normalized
+            coordinates per second).  It is applied as ``L_hat^+ xi_dot`` added to
+            ``-gain L_hat^+ e`` before the saturation, so a zero feed-forward gives the
+            regulating law's twist bit for bit.
 
     Returns:
         ``(V_C, condition_number)``: the (saturated) camera twist ``[v; w]`` of C relative to
@@ -217,4 +225,7 @@ def ibvs_twist(
     e = s - s_desired if isinstance(s, np.ndarray) else np.asarray(s) - np.asarray(s_desired)
     L_hat = estimated_interaction_matrix(s, Z, s_desired, Z_desired, depth_mode, constant_depth)
     direction, condition = pseudo_inverse_apply(L_hat, e, pseudo_inverse, damping)
-    return saturate_twist(-gain * direction, max_linear_speed, max_angular_speed), condition
+    twist = -gain * direction
+    if feature_velocity is not None:
+        twist = twist + pseudo_inverse_apply(L_hat, np.asarray(feature_velocity), pseudo_inverse, damping)[0]
+    return saturate_twist(twist, max_linear_speed, max_angular_speed), condition

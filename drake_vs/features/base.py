@@ -61,11 +61,14 @@ class Goal:
         features: (2N,) desired normalized features s* of the points.
         depths: (N,) desired depths Z* (m).
         pose_CO: (7,) pose vector of O in the desired camera frame C* (``X_C*O``), or None.
+        feature_velocity: (2N,) the desired features' rate xi_dot (normalized coordinates per
+            second), the feed-forward of the tracking law (point IBVS), or None (regulation).
     """
 
     features: np.ndarray
     depths: np.ndarray
     pose_CO: np.ndarray | None = None
+    feature_velocity: np.ndarray | None = None
 
 
 class FeatureSet(Protocol):

@@ -175,16 +175,22 @@ def feature_set_for(parameters: ServoParameters, m: Measurement, g: Goal, target
     return PartitionedFeatures.for_goal(m, g)
 
 
-def servo_law(parameters: ServoParameters, m: Measurement, g: Goal, target_points=None, feature_set=None):
+def servo_law(parameters: ServoParameters, m: Measurement, g: Goal, target_points=None, feature_set=None,
+              gain=None):
     """``(twist, condition, reason)``: the law's saturated camera twist ``[v; w]`` (in C), the
     condition number of the inverted matrix (inf when the law cannot act, NaN when not computed
     for AutoDiffXd), and None or the reason the camera is stopped.
 
     ``feature_set`` may be passed when the caller built it already (e.g. a hybrid set, which
-    depends only on the parameters and the target)."""
+    depends only on the parameters and the target).  ``gain`` (1/s) replaces
+    ``parameters.gain`` (a tracking controller's scheduled gain); a goal with a
+    ``feature_velocity`` (point IBVS only) gives the tracking law ``L_hat^+ (xi_dot - gain e)``."""
     p = parameters
+    if (g.feature_velocity is not None or gain is not None) and p.law is not Law.IBVS:
+        raise ValueError(f"servo law {p.law.value}: the tracking law (a feed-forward feature velocity, a "
+                         "scheduled gain) is defined for law ibvs only")
     if p.law is Law.IBVS:
-        twist, condition = points_twist(m, g, p.gain, p.depth_mode, p.pseudo_inverse, p.damping,
+        twist, condition = points_twist(m, g, p.gain if gain is None else gain, p.depth_mode, p.pseudo_inverse, p.damping,
                                         p.max_linear_speed, p.max_angular_speed, p.constant_depth)
         valid = usable_points(m)
         if valid is not None and valid.sum() < MIN_POINTS:

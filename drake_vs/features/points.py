@@ -89,13 +89,16 @@ def points_twist(m: Measurement, g: Goal, gain: float, depth_mode: DepthMode = D
                  max_linear_speed: float | None = None, max_angular_speed: float | None = None,
                  constant_depth: float | None = None):
     """``(twist, condition)`` of point IBVS on the usable points (zero twist and an infinite
-    condition with fewer than :data:`MIN_POINTS`), saturated: ``IbvsController``'s law."""
+    condition with fewer than :data:`MIN_POINTS`), saturated: ``IbvsController``'s law (with
+    the feed-forward ``g.feature_velocity`` when the goal has one: the tracking law)."""
     valid = usable_points(m)
-    s, Z, s_star, Z_star = m.features, m.depths, g.features, g.depths
+    s, Z, s_star, Z_star, xi_dot = m.features, m.depths, g.features, g.depths, g.feature_velocity
     if valid is not None:
         if valid.sum() < MIN_POINTS:
             return np.zeros(6, dtype=s.dtype), float("inf")
         rows = np.repeat(valid, 2)
         s, s_star, Z, Z_star = s[rows], s_star[rows], Z[valid], Z_star[valid]
+        if xi_dot is not None:
+            xi_dot = xi_dot[rows]
     return ibvs_twist(s, Z, s_star, Z_star, gain, depth_mode, pseudo_inverse, damping,
-                      max_linear_speed, max_angular_speed, constant_depth)
+                      max_linear_speed, max_angular_speed, constant_depth, xi_dot)

@@ -9,6 +9,8 @@
     - desired_features
     - desired_depths
     - feature_valid (optional)
+    - desired_feature_velocity (tracking)
+    - gain (tracking)
     output_ports:
     - camera_twist
     - feature_error
@@ -21,7 +23,12 @@ Inputs (normalized image coordinates interleaved ``x0, y0, x1, y1, ...``; depths
 * ``desired_features`` s* (2N), ``desired_depths`` Z* (N): the goal (ports, so a trajectory
   can drive them);
 * ``feature_valid`` (N, optional): 1.0 for a usable feature, 0.0 for a lost one.  When
-  connected, only valid features enter the law (at least 3 are needed).
+  connected, only valid features enter the law (at least 3 are needed);
+* with ``tracking=True`` (seed 001 section 6.5's tracking law with feed-forward,
+  ``v = L_hat^+ (xi_dot - lambda (s - xi))``): ``desired_feature_velocity`` xi_dot (2N,
+  normalized coordinates per second; the desired features s* = xi(t) then come from a
+  trajectory) and ``gain`` lambda (1, in 1/s, replacing ``parameters.gain``, so a schedule can
+  drive it).  Both must be connected.  A regulating controller (the default) has neither port.
 
 Outputs: ``camera_twist`` ``V_C = [v; w]`` (6: m/s and rad/s of the camera frame C relative
 to the target, expressed in C), ``feature_error`` ``s - s*`` (2N, lost features report 0),
@@ -58,17 +65,25 @@ def IbvsController_(T):
     class Impl(LeafSystem_[T]):
         """See the module docstring."""
 
-        def _construct(self, num_points: int, parameters: IbvsParameters, converter=None):
+        def _construct(self, num_points: int, parameters: IbvsParameters, tracking: bool = False, converter=None):
             LeafSystem_[T].__init__(self, converter=converter)
             if num_points < MIN_FEATURES:
                 raise ValueError(f"IbvsController: needs at least {MIN_FEATURES} points, got {num_points}")
             self.num_points = n = int(num_points)
             self.parameters = parameters
+            self.tracking = bool(tracking)
             self.features_input = self.DeclareVectorInputPort("features", 2 * n)
             self.depths_input = self.DeclareVectorInputPort("depths", n)
             self.desired_features_input = self.DeclareVectorInputPort("desired_features", 2 * n)
             self.desired_depths_input = self.DeclareVectorInputPort("desired_depths", n)
             self.feature_valid_input = self.DeclareVectorInputPort("feature_valid", n)
+            self.desired_feature_velocity_input = self.gain_input = None
+            law_inputs = [self.features_input, self.depths_input, self.desired_features_input,
+                          self.desired_depths_input, self.feature_valid_input]
+            if self.tracking:
+                self.desired_feature_velocity_input = self.DeclareVectorInputPort("desired_feature_velocity", 2 * n)
+                self.gain_input = self.DeclareVectorInputPort("gain", 1)
+                law_inputs += [self.desired_feature_velocity_input, self.gain_input]
             if parameters.sampled:
                 self._twist_state = self.DeclareDiscreteState(TWIST_SIZE)
                 self._condition_state = self.DeclareDiscreteState(1)
@@ -80,9 +95,7 @@ def IbvsController_(T):
                     "interaction_condition", self._condition_state)
                 self.sample_time_output = self.DeclareStateOutputPort("sample_time", self._sample_time_state)
             else:
-                inputs = {self.input_port_ticket(port.get_index()) for port in (
-                    self.features_input, self.depths_input, self.desired_features_input,
-                    self.desired_depths_input, self.feature_valid_input)}
+                inputs = {self.input_port_ticket(port.get_index()) for port in law_inputs}
                 self._law_cache = self.DeclareCacheEntry(
                     "ibvs_law", ValueProducer(allocate=lambda: Value[object](()), calc=self._calc_law), inputs)
                 self.camera_twist_output = self.DeclareVectorOutputPort(
@@ -100,7 +113,7 @@ def IbvsController_(T):
                 "feature_error", 2 * n, self._calc_error)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.num_points, other.parameters, converter=converter)
+            Impl._construct(self, other.num_points, other.parameters, other.tracking, converter=converter)
 
         def _valid_mask(self, context):
             """Features flagged valid and with a finite depth (a measured depth may be missing)."""
@@ -117,21 +130,29 @@ def IbvsController_(T):
             twist is zero (the camera stops), the condition is inf, and the run's monitor
             reports the loss.
             """
+            feature_velocity = gain = None
+            if self.tracking:
+                feature_velocity = self.desired_feature_velocity_input.Eval(context)
+                gain = self.gain_input.Eval(context)[0]
             return self.law_on(self.features_input.Eval(context), self.depths_input.Eval(context),
                                self.desired_features_input.Eval(context), self.desired_depths_input.Eval(context),
-                               self._valid_mask(context))
+                               self._valid_mask(context), feature_velocity, gain)
 
-        def law_on(self, s, Z, s_star, Z_star, valid=None):
+        def law_on(self, s, Z, s_star, Z_star, valid=None, feature_velocity=None, gain=None):
             """``(twist, condition)`` of this controller's law on given measurements (``valid``:
-            a boolean mask of usable features, or None for all)."""
+            a boolean mask of usable features, or None for all; ``feature_velocity`` xi_dot (2N,
+            per second) and ``gain`` (1/s) for the tracking law, None for the regulating one and
+            ``parameters.gain``)."""
             p = self.parameters
             if valid is not None:
                 if valid.sum() < MIN_FEATURES:
                     return np.zeros(TWIST_SIZE, dtype=s.dtype), float("inf")
                 rows = np.repeat(valid, 2)
                 s, s_star, Z, Z_star = s[rows], s_star[rows], Z[valid], Z_star[valid]
-            return ibvs_twist(s, Z, s_star, Z_star, p.gain, p.depth_mode, p.pseudo_inverse, p.damping,
-                              p.max_linear_speed, p.max_angular_speed, p.constant_depth)
+                if feature_velocity is not None:
+                    feature_velocity = feature_velocity[rows]
+            return ibvs_twist(s, Z, s_star, Z_star, p.gain if gain is None else gain, p.depth_mode, p.pseudo_inverse,
+                              p.damping, p.max_linear_speed, p.max_angular_speed, p.constant_depth, feature_velocity)
 
         def _calc_law(self, context, value):
             value.set_value(self.compute_law(context))

@@ -12,6 +12,8 @@
     - pose_CO (pbvs, hybrid)
     - pose_valid (pbvs, hybrid)
     - desired_pose_CO (pbvs, hybrid)
+    - desired_feature_velocity (tracking)
+    - gain (tracking)
     output_ports:
     - camera_twist
     - feature_error
@@ -25,7 +27,11 @@ Inputs (normalized image coordinates interleaved ``x0, y0, x1, y1, ...``; depths
 * laws that use a pose (pbvs, hybrid) also have ``pose_CO`` (7: the pose vector
   ``[qw, qx, qy, qz, px, py, pz]`` of the target frame O in the camera frame C, estimated by a
   ``PoseEstimator`` or the true one), ``pose_valid`` (1, optional: 1.0 usable, 0.0 not) and
-  ``desired_pose_CO`` (7: ``X_C*O``, the pose of O in the desired camera frame C*).
+  ``desired_pose_CO`` (7: ``X_C*O``, the pose of O in the desired camera frame C*);
+* with ``tracking=True`` (law ibvs only: seed 001 section 6.5's tracking law with feed-forward,
+  ``v = L_hat^+ (xi_dot - lambda (s - xi))``), ``desired_feature_velocity`` xi_dot (2N,
+  normalized coordinates per second) and ``gain`` lambda (1, 1/s, replacing
+  ``parameters.gain``), exactly as ``IbvsController(..., tracking=True)``'s.
 
 The desired pose is a port, like s* and Z*, for two reasons: a planned or demonstrated
 trajectory drives it the same way it drives s*; and on a real robot the desired pose is
@@ -70,10 +76,15 @@ def ServoController_(T):
     class Impl(LeafSystem_[T]):
         """See the module docstring."""
 
-        def _construct(self, num_points: int, parameters: ServoParameters, target_points=None, converter=None):
+        def _construct(self, num_points: int, parameters: ServoParameters, target_points=None, tracking: bool = False,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter=converter)
             if num_points < MIN_POINTS:
                 raise ValueError(f"ServoController: needs at least {MIN_POINTS} points, got {num_points}")
+            if tracking and parameters.law is not Law.IBVS:
+                raise ValueError(f"ServoController: tracking (a feed-forward feature velocity and a scheduled gain) is "
+                                 f"defined for law ibvs only, got law {parameters.law.value}")
+            self.tracking = bool(tracking)
             if parameters.law is Law.HYBRID and target_points is None:
                 raise ValueError("ServoController: law hybrid needs target_points (N x 3, m, in O) for its reference point")
             self.num_points = n = int(num_points)
@@ -89,7 +100,8 @@ def ServoController_(T):
                 "feature_error", error_size(n, parameters.law), self._calc_error)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.num_points, other.parameters, other.target_points, converter=converter)
+            Impl._construct(self, other.num_points, other.parameters, other.target_points, other.tracking,
+                            converter=converter)
 
         def _declare_inputs(self, n):
             self.features_input = self.DeclareVectorInputPort("features", 2 * n)
@@ -105,6 +117,11 @@ def ServoController_(T):
                 self.pose_valid_input = self.DeclareVectorInputPort("pose_valid", 1)
                 self.desired_pose_input = self.DeclareVectorInputPort("desired_pose_CO", POSE_VECTOR_SIZE)
                 self._used_inputs += [self.pose_input, self.pose_valid_input, self.desired_pose_input]
+            self.desired_feature_velocity_input = self.gain_input = None
+            if self.tracking:
+                self.desired_feature_velocity_input = self.DeclareVectorInputPort("desired_feature_velocity", 2 * n)
+                self.gain_input = self.DeclareVectorInputPort("gain", 1)
+                self._used_inputs += [self.desired_feature_velocity_input, self.gain_input]
 
         def _declare_law_outputs(self):
             if self.parameters.sampled:
@@ -141,29 +158,38 @@ def ServoController_(T):
                 if self.pose_valid_input.HasValue(context):
                     pose_valid = scalar_value(self.pose_valid_input.Eval(context)[0]) > 0.5
             m = Measurement(self.features_input.Eval(context), self.depths_input.Eval(context), valid, pose, pose_valid)
-            g = Goal(self.desired_features_input.Eval(context), self.desired_depths_input.Eval(context), desired_pose)
+            xi_dot = self.desired_feature_velocity_input.Eval(context) if self.tracking else None
+            g = Goal(self.desired_features_input.Eval(context), self.desired_depths_input.Eval(context), desired_pose,
+                     xi_dot)
             return m, g
 
-        def law_on(self, s, Z, s_star, Z_star, valid=None, pose_CO=None, desired_pose_CO=None, pose_valid=True):
-            """``(twist, condition)`` of this controller's law on given measurements (the first
-            five arguments as ``IbvsController.law_on``; ``valid`` a boolean mask or None)."""
-            m = Measurement(s, Z, valid, pose_CO, pose_valid)
-            return self.evaluate(m, Goal(s_star, Z_star, desired_pose_CO))[:2]
+        def _gain(self, context):
+            """The scheduled gain (1/s) of a tracking controller, None for ``parameters.gain``."""
+            return self.gain_input.Eval(context)[0] if self.tracking else None
 
-        def evaluate(self, m: Measurement, g: Goal):
-            """``(twist, condition, reason)`` of the law on a measurement and goal."""
-            return servo_law(self.parameters, m, g, self.target_points, self._fixed_set)
+        def law_on(self, s, Z, s_star, Z_star, valid=None, pose_CO=None, desired_pose_CO=None, pose_valid=True,
+                   feature_velocity=None, gain=None):
+            """``(twist, condition)`` of this controller's law on given measurements (the first
+            five arguments as ``IbvsController.law_on``; ``valid`` a boolean mask or None;
+            ``feature_velocity`` and ``gain`` those of the tracking law, or None)."""
+            m = Measurement(s, Z, valid, pose_CO, pose_valid)
+            return self.evaluate(m, Goal(s_star, Z_star, desired_pose_CO, feature_velocity), gain)[:2]
+
+        def evaluate(self, m: Measurement, g: Goal, gain=None):
+            """``(twist, condition, reason)`` of the law on a measurement and goal (``gain``:
+            a tracking controller's scheduled gain, None for ``parameters.gain``)."""
+            return servo_law(self.parameters, m, g, self.target_points, self._fixed_set, gain)
 
         def compute_law(self, context):
             """``(twist, condition)`` of the law on the inputs in ``context``."""
-            return self.evaluate(*self.measurement(context))[:2]
+            return self.evaluate(*self.measurement(context), self._gain(context))[:2]
 
         def compute_twist(self, context):
             return self.compute_law(context)[0]
 
         def stop_reason(self, context) -> str | None:
             """None, or why the law on the inputs in ``context`` commands a zero twist."""
-            return self.evaluate(*self.measurement(context))[2]
+            return self.evaluate(*self.measurement(context), self._gain(context))[2]
 
         def _calc_law(self, context, value):
             value.set_value(self.compute_law(context))
