@@ -148,7 +148,7 @@ def _positive_seconds(text: str) -> float:
 def _simulate(args) -> int:
     from drake_vs.output_paths import results_folder
     from drake_vs.outputs import format_summary, write_results
-    from drake_vs.scenario import load_scenario
+    from drake_vs.scenario import load_scenario, tracks
     from drake_vs.simulation import simulate
     from drake_vs.verdicts import Verdict
     from drake_vs.views import RunViews
@@ -162,9 +162,9 @@ def _simulate(args) -> int:
     views.close()
     written = write_results(result, out, plot=not args.no_plot)
     print(format_summary(result))
-    if scenario.demonstrations is not None:
-        print(f"note       this scenario plans (drake-vs plan {args.scenario}); tracking the plan comes with issue 10 "
-              f"phase 2b: this run is plain IBVS regulation to poses.X_CO_desired")
+    if scenario.demonstrations is not None and tracks(scenario) == "none":
+        print(f"note       this scenario plans (drake-vs plan {args.scenario}) but planning.track is none: this run is "
+              f"plain IBVS regulation to poses.X_CO_desired")
     print(f"wrote      {', '.join(str(p) for p in written)}")
     print(f"open       {out / 'index.html'}")
     views.hold()

@@ -87,6 +87,12 @@ def run_log(loop: Loop, root_context) -> RunLog:
         for i in range(true_features.shape[1] // 2):
             extra[f"x_true{i}"] = true_features[:, 2 * i]
             extra[f"y_true{i}"] = true_features[:, 2 * i + 1]
+    if "planned_features" in signals:  # a tracking run's xi(t), normalized and in pixels (believed intrinsics)
+        xi = signals["planned_features"]
+        xi_pixels = loop.believed_intrinsics.normalized_to_pixel(xi.reshape(len(t), -1, 2)).reshape(len(t), -1)
+        for i in range(xi.shape[1] // 2):
+            extra[f"xi_x{i}"], extra[f"xi_y{i}"] = xi[:, 2 * i], xi[:, 2 * i + 1]
+            extra[f"xi_u{i}"], extra[f"xi_v{i}"] = xi_pixels[:, 2 * i], xi_pixels[:, 2 * i + 1]
     if "joint_velocity_command" in signals:
         extra.update({f"qdot_cmd{j}": qd for j, qd in enumerate(signals["joint_velocity_command"].T)})
     return RunLog(t=t, features=features, desired_features=loop.desired_features, twist=signals["twist"],

@@ -30,6 +30,10 @@ def write_results(result: SimulationResult, out: Path, plot: bool = True, replay
         if robot is not None:
             plot_joints(result.log, out / "joints.png", robot.arm.joint_limits, robot.torque_limits, title=title)
             written.append(out / "joints.png")
+        if result.loop.tracking is not None:  # drake_vs.tracking_report: seed Fig. 6.10's layout
+            from drake_vs.tracking_report import plot_tracking
+
+            written.append(plot_tracking(result, out / "tracking.png"))
         written += save_camera_frames(result, out)
     if replay:  # drake_vs.meshcat_view
         from drake_vs.meshcat_view import write_replay
@@ -61,6 +65,10 @@ def format_summary(result: SimulationResult) -> str:
         lines.append(
             f"robot      {e['robot']} {e['mount']}, {e['control']}, {e['plant']} plant; joint limits hit: "
             f"{e['joint_limits_hit'] or 'none'}; torque limits hit: {e['torque_limits_hit'] or 'none'}")
+    if s.extra.get("tracking"):
+        from drake_vs.tracking_report import format_tracking
+
+        lines.append(format_tracking(s.extra["tracking"]))
     return "\n".join(lines)
 
 

@@ -81,7 +81,7 @@ def summarize(loop: Loop, log: RunLog, outcome: Outcome, root_context, wall_time
         accuracy=scenario.simulation.integrator.accuracy,
         controller_period=scenario.controller.period,
         depth_mode=scenario.controller.depth,
-        extra=_arm_summary(loop, log, joints_hit, torques_hit, conditions),
+        extra=_arm_summary(loop, log, joints_hit, torques_hit, conditions) | _tracking_summary(loop, log),
     )
 
 
@@ -95,6 +95,14 @@ def _empty_summary(loop: Loop, outcome: Outcome, wall_time: float, steps: int) -
         final_rotation_error=nan, wall_time=wall_time, integrator_steps=int(steps), controller_samples=0, rows=0,
         integrator=scenario.simulation.integrator.integration_scheme, accuracy=scenario.simulation.integrator.accuracy,
         controller_period=scenario.controller.period, depth_mode=scenario.controller.depth, extra={})
+
+
+def _tracking_summary(loop: Loop, log: RunLog) -> dict:
+    if getattr(loop, "tracking", None) is None:
+        return {}
+    from drake_vs.tracking_report import tracking_metrics
+
+    return {"tracking": tracking_metrics(loop, log)}
 
 
 def _arm_summary(loop: Loop, log: RunLog, joints_hit, torques_hit, conditions) -> dict:

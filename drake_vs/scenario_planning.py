@@ -1,8 +1,8 @@
 """Planning a scenario: its demonstrations (files or synthetic), its work cell (camera and arm)
 and its ``planning`` section give a :class:`~drake_vs.planning.Plan` (issue 10).
 
-``drake-vs plan`` runs :func:`plan_scenario`; a tracking run (phase 2b) will plan on the fly
-the same way.  Errors are the project's: a bad scenario raises
+``drake-vs plan`` runs :func:`plan_scenario`; a tracking run plans on the fly the same way, or
+loads the scenario's ``planning.plan_file`` (:func:`tracking_plan`).  Errors are the project's: a bad scenario raises
 :class:`~drake_vs.scenario.ScenarioError` (file, dotted field, value), a bad demonstrations
 file :class:`~drake_vs.planning.DemonstrationFileError` (file, row, column), a plan that
 cannot be made :class:`~drake_vs.planning.PlanningError` (the step and the constraint groups).
@@ -10,6 +10,7 @@ cannot be made :class:`~drake_vs.planning.PlanningError` (the step and the const
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +19,8 @@ import numpy as np
 
 from drake_vs.planning import (
     Demonstration,
+    DemonstrationFileError,
+    PlanningError,
     Plan,
     SyntheticDemonstrationError,
     generate_demonstrations,
@@ -81,6 +84,41 @@ def plan_scenario(scenario: Scenario, demonstrations: list[Demonstration] | None
     check_feature_count(scenario, demonstrations)
     plan = make_plan(demonstrations, planning_config(scenario), workcell=cell, progress=progress)
     return ScenarioPlan(scenario, plan, demonstrations, generated)
+
+
+#: Plans made for tracking runs in this process, by the scenario's YAML text (a sweep or the
+#: diagrams command builds the same loop many times; planning is deterministic).
+_PLANS: dict[str, Plan] = {}
+
+
+def tracking_plan(scenario: Scenario) -> Plan:
+    """The plan a tracking scenario executes: ``planning.plan_file`` loaded, or planned from
+    the scenario's demonstrations (once per process for the same scenario text).  A saved plan
+    for another object is a ScenarioError naming ``planning.plan_file``."""
+    from drake_vs.planning.plan_io import PlanFileError, load_plan
+    from drake_vs.scenario import scenario_to_yaml
+
+    config = planning_config(scenario)
+    path = config.plan_path(scenario.source)
+    if path is not None:
+        where = scenario.where("planning.plan_file")
+        try:
+            plan = load_plan(path)
+        except (PlanFileError, OSError, ValueError) as error:
+            where.fail(str(error))
+        if plan.num_points != len(scenario.target.points):
+            where.fail(f"the plan at {path} has {plan.num_points} features, but target.points has "
+                       f"{len(scenario.target.points)} points")
+        if plan.workcell is None:
+            plan = dataclasses.replace(plan, workcell=planning_workcell(scenario))
+        return plan
+    key = scenario_to_yaml(scenario) + f"\nsource: {scenario.source}"
+    if key not in _PLANS:
+        try:
+            _PLANS[key] = plan_scenario(scenario).plan
+        except (PlanningError, DemonstrationFileError) as error:
+            scenario.where("demonstrations").fail(f"the plan to track cannot be made: {error}")
+    return _PLANS[key]
 
 
 def check_feature_count(scenario: Scenario, demonstrations: list[Demonstration]) -> None:

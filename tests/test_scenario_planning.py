@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from drake_vs.planning import (
-    PlanningConfig,
     SmootherConfig,
     SyntheticDemonstrationsConfig,
     eye_to_hand_workcell,
@@ -19,6 +18,7 @@ from drake_vs.planning import (
 )
 from drake_vs.scenario import (
     DemonstrationsConfig,
+    PlanningSection,
     ScenarioError,
     load_scenario,
     planning_workcell,
@@ -191,34 +191,36 @@ def test_every_planning_field_is_documented_with_a_unit_default_and_range():
         assert f"`{name}`" in demo_doc, name
     for name in schema_fields(SyntheticDemonstrationsConfig):
         assert f"`synthetic.{name}`" in demo_doc or f", `{name}`" in demo_doc, name
-    for name in schema_fields(PlanningConfig):
+    for name in schema_fields(PlanningSection):  # PlanningConfig's and the execution fields
         assert re.search(rf"`{name}[`.]", planning_doc), name
     for name in schema_fields(SmootherConfig):
         assert f".{name}`" in planning_doc or f"`feature_smoother.{name}`" in planning_doc, name
     numeric = (float, int, list[float], list[list[float]], list[float] | None, list[list[float]] | None)
-    for schema, rows in ((SyntheticDemonstrationsConfig, demo_rows), (PlanningConfig, planning_rows)):
+    for schema, rows in ((SyntheticDemonstrationsConfig, demo_rows), (PlanningSection, planning_rows)):
         for name, hint in schema_fields(schema).items():
             if hint in numeric:
                 row = next(cells for key, cells in rows.items() if re.search(rf"\b{name}\b", key))
                 assert len(row) == 5 and row[3], f"{name}: no documented range in docs/scenarios.md"
 
 
-def test_a_planning_scenario_simulates_the_regulation_to_the_plans_end(tmp_path, capsys):
-    """Until tracking lands (phase 2b) ``simulate`` regulates from the plan's start towards its
-    end pose, and says so (the full run converges in about 19 s, ~30 s of wall time: here its
-    first 0.3 s)."""
+def test_with_track_none_a_planning_scenario_regulates_to_the_plans_end(tmp_path, capsys):
+    """``planning.track: none``: ``simulate`` regulates from the plan's start towards its end
+    pose, and says so (the full run converges in about 19 s, ~30 s of wall time: here its first
+    0.3 s)."""
     from drake_vs.cli import main
     from drake_vs.planning.kinematics import ObjectKinematics
     from drake_vs.run_log import read_log_csv
 
     path = tmp_path / "short.yaml"
-    path.write_text(_edit("  duration: 30.0", "  duration: 0.3"))
+    path.write_text(_edit("  track: plan", "  track: none", _edit("  duration: 30.0", "  duration: 0.3")))
     assert main(["simulate", str(path), "--out", str(tmp_path / "run"), "--no-plot"]) == 0
     printed = capsys.readouterr().out
     assert "verdict    time_out" in printed
-    assert f"note       this scenario plans (drake-vs plan {path}); tracking the plan comes with issue 10" in printed
+    assert f"note       this scenario plans (drake-vs plan {path}) but planning.track is none" in printed
+    assert "tracking   " not in printed
     log = read_log_csv(tmp_path / "run" / "log.csv")
     assert log["error_norm"][-1] < 0.97 * log["error_norm"][0]
+    assert "xi_u0" not in log
     cell = planning_workcell(load_scenario("plan_sim1"))
     start = ObjectKinematics(cell.arm(), cell.intrinsics, cell.points_O).state(cell.q_guess).p_CO
     np.testing.assert_allclose([log["p_CO_x"][0], log["p_CO_y"][0], log["p_CO_z"][0]], start, atol=1e-9)

@@ -15,6 +15,12 @@ frame.  The joint-space computed torque runs in the torque loop: a discrete plan
 every ``plant_time_step``; a continuous plant gets it through a zero-order hold at
 ``torque_period``.
 
+Tracking (a planning scenario with ``planning.track: plan`` or ``reference``): the plan's
+trajectory source replaces the constant goal (``plan_trajectory ─desired_features,
+desired_depths─► ibvs_controller``, and its feed-forward and gain schedule into the tracking
+law; :mod:`drake_vs.loops.tracking_parts`), its xi(t) is logged, and the judge waits for the
+plan's end.
+
 Visual computed torque (``robot.control: visual_computed_torque``)::
 
     ... point_camera ─features, depths─► visual_computed_torque ─actuation─► torque_saturation ─► plant
@@ -51,6 +57,7 @@ from drake_vs.loops.parts import (
     desired_measurement,
     ideal_measurement,
 )
+from drake_vs.loops.tracking_parts import TrackingParts, add_plan_goal, connect_tracking
 from drake_vs.loops.protocol import (
     ControllerPorts,
     Goal,
@@ -70,6 +77,7 @@ from drake_vs.scenario import (
     ibvs_parameters,
     make_intrinsics,
     target_points,
+    tracks,
 )
 from drake_vs.scenario.poses import check_points_in_front
 from drake_vs.systems.run_judge import ArmRules, JudgeTiming
@@ -108,10 +116,16 @@ class ArmControl:
 
 
 def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, q0: np.ndarray, arm_plant,
-                    measurement: Measurement, goal: Goal, delay: float, continuous_torque_law: bool) -> ArmControl:
+                    measurement: Measurement, goal: Goal, delay: float, continuous_torque_law: bool,
+                    tracking: TrackingParts | None = None) -> ArmControl:
     """Resolved rate (the law's twist through differential IK and joint computed torque) or
-    visual computed torque, per ``robot.control``."""
+    visual computed torque, per ``robot.control``; ``tracking``: the tracking law on the plan's
+    feed-forward and gain (resolved rate only)."""
     robot, T = scenario.robot, scenario.controller.period
+    if tracking is not None and not robot.resolved_rate:
+        scenario.where("robot.control").fail("tracking a plan (planning.track) needs robot.control: resolved_rate "
+                                             "(the tracking law commands a twist); set planning.track: none to "
+                                             "regulate with visual computed torque")
     if not robot.resolved_rate:
         law = add_visual_computed_torque(builder, arm, robot, measurement, goal, arm_plant.state,
                                          continuous_torque_law)
@@ -119,7 +133,10 @@ def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, 
         return ArmControl(controller, law.actuation_output, not continuous_torque_law, None, [],
                           {"twist": controller.camera_twist})
     use_validity = scenario.sensor.rendered or scenario.simulation.on_feature_loss == "continue"
-    controller = add_ibvs_controller(builder, ibvs_parameters(scenario, period=0.0), measurement, goal, use_validity)
+    controller = add_ibvs_controller(builder, ibvs_parameters(scenario, period=0.0), measurement, goal, use_validity,
+                                     tracking=tracking is not None)
+    if tracking is not None:
+        connect_tracking(builder, controller.system, tracking)
     resolved_rate = add_resolved_rate(builder, arm, robot, q0, controller.camera_twist, T, delay)
     torque_command = add_joint_computed_torque(builder, arm, robot.kp, robot.kd, robot.ki, arm_plant.state,
                                                resolved_rate.desired_state)
@@ -132,11 +149,13 @@ def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, 
 
 
 def add_arm_judge(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, arm_plant, measurement: Measurement,
-                  goal: Goal, control: ArmControl, delay: float, min_depth: float):
-    """The RunJudge of an arm loop, at each frame (``delay`` after it, when the IK acts)."""
+                  goal: Goal, control: ArmControl, delay: float, min_depth: float, converge_after: float = 0.0):
+    """The RunJudge of an arm loop, at each frame (``delay`` after it, when the IK acts); no
+    convergence before ``converge_after`` (s; a tracking run's plan end)."""
     judge = add_judge(builder, scenario, measurement, goal, control.controller,
                       JudgeTiming(scenario.controller.period, delay), min_depth,
-                      arm=ArmRules(scenario.robot.stuck_time, arm.joint_limits, arm), num_joints=arm.num_joints)
+                      arm=ArmRules(scenario.robot.stuck_time, arm.joint_limits, arm), num_joints=arm.num_joints,
+                      converge_after=converge_after)
     builder.Connect(arm_plant.state, judge.robot_state_input)
     if control.resolved_rate is not None:
         ik = control.resolved_rate.ik
@@ -181,19 +200,27 @@ def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, exte
     if sensor.rendered:
         rendered, measurement = add_rendered_camera(builder, arm_plant, arm.mount, sensor, target, intrinsics,
                                                     believed, T, point_camera.depths_output)
-    goal = add_goal(builder, *desired_measurement(geometry, p_OP, intrinsics, believed))
-    control = add_arm_control(builder, scenario, arm, q0, arm_plant, measurement, goal, delay, continuous_torque_law)
+    tracking = None
+    if tracks(scenario) != "none":  # the plan's trajectory instead of the constant goal
+        goal, tracking = add_plan_goal(builder, scenario, believed)
+    else:
+        goal = add_goal(builder, *desired_measurement(geometry, p_OP, intrinsics, believed))
+    control = add_arm_control(builder, scenario, arm, q0, arm_plant, measurement, goal, delay, continuous_torque_law,
+                              tracking)
     torque_limits = robot.torque_limit_scale * arm.torque_limits
     plant_holds_torque = robot.discrete_plant and abs(robot.plant_time_step - robot.torque_period) < 1e-12
     applied, saturated = add_torque_saturation(
         builder, robot, arm_plant, control.torque_command, torque_limits,
         needs_hold=not control.torque_is_held and not continuous_torque_law and not plant_holds_torque)
-    judge = add_arm_judge(builder, scenario, arm, arm_plant, measurement, goal, control, delay, point_camera.min_depth)
+    judge = add_arm_judge(builder, scenario, arm, arm_plant, measurement, goal, control, delay, point_camera.min_depth,
+                          tracking.end_time if tracking is not None else 0.0)
 
     rows = {"features": measurement.features, "camera_pose": arm_plant.camera_pose,
             "target_pose": arm_plant.target_pose, "state": arm_plant.state,
             "camera_jacobian_condition": arm_plant.frame_poses.camera_jacobian_condition_output,
             **control.rows, "torque": saturated}
+    if tracking is not None:
+        rows["planned_features"] = tracking.features
     records = list(control.records)
     if rendered is not None:  # the features are the extractor's record; the true ones are rows
         del rows["features"]
@@ -215,4 +242,4 @@ def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, exte
                        commanded_position=resolved_rate.commanded_position if resolved_rate else None)
     return Loop(scenario=scenario, diagram=diagram, geometry=geometry, intrinsics=intrinsics,
                 believed_intrinsics=believed, goal=goal, point_camera=point_camera, controller=control.controller,
-                judge=judge, logs=plan, robot=parts, rendered=rendered)
+                judge=judge, logs=plan, robot=parts, rendered=rendered, tracking=tracking)

@@ -53,10 +53,11 @@ def ideal_measurement(camera: PointCamera) -> Measurement:
 
 
 def add_ibvs_controller(builder: DiagramBuilder, parameters: IbvsParameters, measurement: Measurement, goal: Goal,
-                        use_validity: bool) -> ControllerPorts:
-    """The IBVS law on the measurement; ``use_validity`` drops lost features (>= 3 needed)."""
+                        use_validity: bool, tracking: bool = False) -> ControllerPorts:
+    """The IBVS law on the measurement; ``use_validity`` drops lost features (>= 3 needed);
+    ``tracking``: the tracking law, whose feed-forward and gain ports the caller connects."""
     n = goal.depths.shape[0]
-    controller = builder.AddNamedSystem("ibvs_controller", IbvsController(n, parameters))
+    controller = builder.AddNamedSystem("ibvs_controller", IbvsController(n, parameters, tracking=tracking))
     builder.Connect(measurement.features, controller.features_input)
     builder.Connect(measurement.depths, controller.depths_input)
     builder.Connect(goal.features_port, controller.desired_features_input)
@@ -68,13 +69,14 @@ def add_ibvs_controller(builder: DiagramBuilder, parameters: IbvsParameters, mea
 
 def add_judge(builder: DiagramBuilder, scenario: Scenario, measurement: Measurement, goal: Goal,
               controller: ControllerPorts, timing: JudgeTiming, min_depth: float, arm: ArmRules | None = None,
-              num_joints: int = 0) -> RunJudge:
+              num_joints: int = 0, converge_after: float = 0.0) -> RunJudge:
     """The RunJudge on the measurement, the goal and the law's outputs (arm inputs are the
-    caller's to connect)."""
+    caller's to connect); ``converge_after`` (s): no convergence verdict before it (a tracking
+    run's plan end)."""
     sim = scenario.simulation
     rules = JudgeRules(tolerance=sim.stop_tolerance, stop_on_loss=sim.on_feature_loss == "stop",
                        gain=scenario.controller.gain, local_minimum=isinstance(controller.system, IbvsController),
-                       min_depth=min_depth)
+                       min_depth=min_depth, converge_after=converge_after)
     judge = builder.AddNamedSystem("run_judge", RunJudge(
         goal.depths.shape[0], rules, timing, arm=arm, num_joints=num_joints,
         with_detections=measurement.detections is not None))

@@ -166,6 +166,8 @@ class Loop:
         judge: the RunJudge deciding when the run is over.
         logs: what is logged.
         free_camera / robot / rendered: the parts only some loops have.
+        tracking: a tracking run's plan and trajectory source
+            (:class:`~drake_vs.loops.tracking_parts.TrackingParts`), or None (regulation).
     """
 
     scenario: Scenario
@@ -181,6 +183,7 @@ class Loop:
     free_camera: FreeCameraParts | None = None
     robot: RobotParts | None = None
     rendered: RenderedCamera | None = None
+    tracking: object | None = None  # drake_vs.loops.tracking_parts.TrackingParts
 
     @property
     def sampled(self) -> bool:

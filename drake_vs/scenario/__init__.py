@@ -20,7 +20,7 @@ from drake_vs.scenario.loading import (
     shipped_scenario_names,
     shipped_scenario_path,
 )
-from drake_vs.scenario.planning import PlanningSection, planning_config, planning_workcell
+from drake_vs.scenario.planning import PlanningSection, planning_config, planning_workcell, tracks
 from drake_vs.scenario.poses import Geometry, PosesConfig, checked_transform
 from drake_vs.scenario.robot import RobotConfig
 from drake_vs.scenario.schema import (
@@ -41,5 +41,5 @@ __all__ = [
     "checked_transform", "derive_geometry", "ibvs_parameters", "load_scenario", "make_intrinsics", "planning_config",
     "planning_workcell",
     "resolve_scenario_path", "scenario_from_yaml", "scenario_to_yaml", "scenario_with", "shipped_scenario_names",
-    "shipped_scenario_path", "target_points",
+    "shipped_scenario_path", "target_points", "tracks",
 ]

@@ -4,16 +4,16 @@
 # their mean, end above the image's 10-px margin: the plan must not.
 #
 #   drake-vs plan plan_sim1          # writes results/plan_sim1/plan/plan.{csv,json,png}
-#   drake-vs simulate plan_sim1      # until tracking lands (issue 10 phase 2b): plain IBVS
-#                                    # regulation from the plan's start to the plan's end pose
+#   drake-vs simulate plan_sim1      # plans, then tracks the plan with IBVS and feed-forward
+#                                    # (planning.track; tracking.png in the run folder)
 #
 # robot.q_initial_deg is the plan's first row and poses.X_CO_desired its last
 # (tests/test_scenario_planning.py checks both against a fresh plan).
 name: plan_sim1
 description: >-
   Seed 001 Simulation 1: plan from three synthetic demonstrations (6 points, 60 deg about y, two
-  leave the image) on the Puma 560 eye-to-hand cell; simulate regulates to the plan's end pose
-  (tracking comes with issue 10 phase 2b).
+  leave the image) on the Puma 560 eye-to-hand cell; simulate plans and tracks the plan (IBVS
+  with feed-forward, seed 001 section 6.5).
 camera:
   width: 640
   height: 480
@@ -29,7 +29,9 @@ poses:
     translation: [0.060785554, -0.06566022, 0.341914049]
     rotation: !AngleAxis {angle_deg: 179.46661971728017, axis: [-0.966507964, -0.007232598, 0.256534686]}
 controller:
-  # For the regulation run: at the current depth IBVS settles in the planar object's mirror-tilt
+  # Tracking (planning.track: plan or reference) uses the depth mode and period, and the gain
+  # schedule planning.tracking_gains / period instead of gain.  For the regulation run
+  # (planning.track: none): at the current depth IBVS settles in the planar object's mirror-tilt
   # local minimum (6 px, 0.73 rad from the goal), at the desired depth it drives joint 4 to its
   # limit; at the mean depth it converges in about 19 s.
   gain: 0.5
@@ -80,3 +82,9 @@ planning:
   linear_velocity_limit: [0.2, 0.2, 0.2]
   angular_velocity_limit: [1.0, 1.0, 1.0]
   joint_limit_margin_deg: 0.0
+  # Execution (seed 001 section 6.5): track the plan (reference: the raw Kalman reference, seed
+  # Fig. 6.11; none: regulate to poses.X_CO_desired), lambda = 0.75 per control sample for the
+  # first 4/5 of the plan and 0.1 after (the law's gains 22.5 and 3 /s at 30 fps).
+  track: plan
+  tracking_gains: [0.75, 0.1]
+  tracking_switch_fraction: 0.8

@@ -4,16 +4,16 @@
 # y axis, in front of the Puma 560 eye-to-hand cell of puma_eye_to_hand.
 #
 #   drake-vs plan plan_sim2          # writes results/plan_sim2/plan/plan.{csv,json,png}
-#   drake-vs simulate plan_sim2      # until tracking lands (issue 10 phase 2b): plain IBVS
-#                                    # regulation from the plan's start to the plan's end pose
+#   drake-vs simulate plan_sim2      # plans, then tracks the plan with IBVS and feed-forward
+#                                    # (planning.track; tracking.png in the run folder)
 #
 # robot.q_initial_deg is the plan's first row and poses.X_CO_desired its last
 # (tests/test_scenario_planning.py checks both against a fresh plan).
 name: plan_sim2
 description: >-
   Seed 001 Simulation 2's shape: plan from five noisy human-like synthetic demonstrations (6
-  points, 60 deg about y) on the Puma 560 eye-to-hand cell; simulate regulates to the plan's end
-  pose (tracking comes with issue 10 phase 2b).
+  points, 60 deg about y) on the Puma 560 eye-to-hand cell; simulate plans and tracks the plan
+  (IBVS with feed-forward, seed 001 section 6.5).
 camera:
   width: 640
   height: 480
@@ -29,7 +29,9 @@ poses:
     translation: [0.052642882, -0.040935954, 0.341317216]
     rotation: !AngleAxis {angle_deg: 179.45165537562903, axis: [-0.965830203, 0.001369098, 0.259172036]}
 controller:
-  # For the regulation run: the mean depth, as in plan_sim1 (where the current depth settles in
+  # Tracking (planning.track: plan or reference) uses the depth mode and period, and the gain
+  # schedule planning.tracking_gains / period instead of gain.  For the regulation run
+  # (planning.track: none): the mean depth, as in plan_sim1 (where the current depth settles in
   # the planar object's mirror-tilt local minimum); it converges in about 18 s.
   gain: 0.5
   depth: mean
@@ -82,3 +84,9 @@ planning:
   linear_velocity_limit: [0.2, 0.2, 0.2]
   angular_velocity_limit: [1.0, 1.0, 1.0]
   joint_limit_margin_deg: 0.0
+  # Execution (seed 001 section 6.5): track the plan (reference: the raw Kalman reference, seed
+  # Fig. 6.11; none: regulate to poses.X_CO_desired), lambda = 0.75 per control sample for the
+  # first 4/5 of the plan and 0.1 after (the law's gains 22.5 and 3 /s at 30 fps).
+  track: plan
+  tracking_gains: [0.75, 0.1]
+  tracking_switch_fraction: 0.8

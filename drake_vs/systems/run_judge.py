@@ -23,7 +23,9 @@ condition holds; the Simulator then stops there.  No Python runs between the jud
 
 Visual checks, in this order: non-finite values, lost features, camera retreat (a depth beyond
 the ``depth_limit`` parameter), convergence (``||s - s*|| <`` tolerance), local minimum (the
-twist vanished while the error did not; IBVS only), singular interaction matrix.  An arm loop
+twist vanished while the error did not; IBVS only), singular interaction matrix.  A tracking
+run (``JudgeRules.converge_after``: the plan's end) judges neither convergence nor a local
+minimum before the plan ends.  An arm loop
 first checks its robot state for non-finite values and its differential IK for a stall longer
 than ``stuck_time`` (``limit_reached``, naming the joints at a limit).
 
@@ -77,6 +79,9 @@ class JudgeRules:
         gain: the law's lambda (1/s), for the local-minimum test.
         local_minimum: apply the local-minimum test (point IBVS).
         min_depth: the point camera's smallest depth (m), to say "behind the camera".
+        converge_after: no convergence (nor local-minimum) verdict before this time (s): a
+            tracking run's desired features move until the plan's end, and a small tracking
+            error before it is not the end of the task.
     """
 
     tolerance: float
@@ -84,6 +89,7 @@ class JudgeRules:
     gain: float
     local_minimum: bool
     min_depth: float
+    converge_after: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -200,9 +206,10 @@ def RunJudge_(T):
             if depth_max > depth_limit:
                 i = int(np.nanargmax(Z))
                 return Verdict.DIVERGED, f"camera retreat: point {i} at depth {Z[i]:.3g} m beyond the limit {depth_limit:.3g} m"
-            if error2 < rules.tolerance * rules.tolerance:
+            settled = rules.converge_after <= 0.0 or context.get_time() >= rules.converge_after - 1e-9
+            if settled and error2 < rules.tolerance * rules.tolerance:
                 return Verdict.CONVERGED, f"||s - s*|| = {math.sqrt(error2):.3g} < tolerance {rules.tolerance:.3g}"
-            if rules.local_minimum and twist2 < self._factor2 * error2:
+            if settled and rules.local_minimum and twist2 < self._factor2 * error2:
                 return (Verdict.LOCAL_MINIMUM,
                         f"twist {math.sqrt(twist2):.3g} ~ 0 while ||s - s*|| = {math.sqrt(error2):.3g} (L_hat^+ e ~ 0)")
             condition = self.interaction_condition_input.Eval(context)[0]
