@@ -11,7 +11,11 @@ constant-velocity demonstrations, 6 features, 60 deg about y, at 30 fps), and re
 * per step: Drake's ``Solve`` call (Clarabel's own reported time inside it), the coefficient
   update, the arm kinematics, as median / mean / max;
 * building the program once and updating it against building a fresh program every step;
-* the problem size (variables, Lorentz cones, constraint rows).
+* the problem size (variables, Lorentz cones, constraint rows);
+* the tracking run (``--tracking``, on by default): plan_sim1's arm loop executing its plan
+  (ideal camera; the plan made beforehand) for the plan's duration plus 1 s, CPU time per
+  simulated second and per 1 ms step, against the same loop regulating (``planning.track:
+  none``) over the same time: the cost of the trajectory source and the feed-forward.
 
 Targets (issue 10): under 5 ms per step, under 5 s for a 500-step plan (the seed's MATLAB and
 SeDuMi: about 30 s for 511 frames).
@@ -101,11 +105,44 @@ def _component_times(plan, captured, cell, planning) -> dict:
             "build_and_solve_fresh_each_step": _stats(fresh), "update_and_solve_reused_program": _stats(reused)}
 
 
+def _tracking_costs(repeat: int) -> dict:
+    """CPU time of plan_sim1 tracking its plan against regulating, over the same simulated span."""
+    from drake_vs.loops import build_loop
+    from drake_vs.scenario import load_scenario, scenario_with
+    from drake_vs.scenario_planning import tracking_plan
+    from drake_vs.simulation import make_simulator
+
+    base = scenario_with(load_scenario("plan_sim1"), **{"simulation.stop_tolerance": 0.0})
+    span = float(tracking_plan(base).t[-1]) + 1.0
+    runs = {"tracking": base, "regulating": scenario_with(base, **{"planning.track": "none"})}
+    out = {}
+    for name, scenario in runs.items():
+        build = []
+        best_cpu, steps = np.inf, 0
+        for _ in range(repeat):
+            start = time.process_time()
+            loop = build_loop(scenario)
+            build.append(time.process_time() - start)
+            simulator = make_simulator(loop)
+            judge = loop.judge
+            judge.set_depth_limit(judge.GetMyMutableContextFromRoot(simulator.get_mutable_context()), 1e9)
+            simulator.Initialize()
+            start = time.process_time()
+            simulator.AdvanceTo(span)
+            best_cpu = min(best_cpu, time.process_time() - start)
+            steps = simulator.get_num_steps_taken()
+        out[name] = {"simulated_s": span, "best_cpu_s": best_cpu, "cpu_per_simulated_s": best_cpu / span,
+                     "steps": steps, "cpu_per_step_us": best_cpu / steps * 1e6, "build_cpu_s_median": float(np.median(build))}
+    out["tracking_over_regulating"] = out["tracking"]["best_cpu_s"] / out["regulating"]["best_cpu_s"]
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=500)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--json", default=None)
+    parser.add_argument("--no-tracking", dest="tracking", action="store_false", help="skip the tracking run")
     args = parser.parse_args()
     pin_to_one_core()
     best, step_cpu, plan, captured, cell, planning = _timed_plans(args.steps, args.repeat)
@@ -133,6 +170,14 @@ def main() -> None:
         s = report[key]
         print(f"  {key:34s} median {s['median_ms']:.3f} ms  mean {s['mean_ms']:.3f} ms  max {s['max_ms']:.3f} ms")
     print(f"  Clarabel iterations per step: {report['iterations_mean']:.1f}")
+    if args.tracking:
+        report["tracking_run"] = tracking = _tracking_costs(args.repeat)
+        for name in ("tracking", "regulating"):
+            t = tracking[name]
+            print(f"plan_sim1 {name:10s} {t['simulated_s']:.2f} s simulated: best CPU {t['best_cpu_s']:.3f} s "
+                  f"({t['cpu_per_simulated_s']:.3f} s per simulated s, {t['cpu_per_step_us']:.0f} us per step of "
+                  f"{t['steps']}); loop build {t['build_cpu_s_median']:.3f} s")
+        print(f"  tracking / regulating CPU: {tracking['tracking_over_regulating']:.3f}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(report, f, indent=1)

@@ -20,8 +20,8 @@ import numpy as np
 from drake_vs.planning import (
     Demonstration,
     DemonstrationFileError,
-    PlanningError,
     Plan,
+    PlanningError,
     SyntheticDemonstrationError,
     generate_demonstrations,
     make_plan,

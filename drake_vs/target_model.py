@@ -127,7 +127,8 @@ def add_target(plant, model: TargetModel, parent_frame, X_PO):
     return instance
 
 
-# The shipped targets: the eye-in-hand square and the eye-to-hand 5-point object.
+# The shipped targets: the eye-in-hand square, the eye-to-hand 5-point object and the planning
+# scenarios' 6-point object.
 from drake_vs.dots import DEFAULT_DOT_COLORS  # noqa: E402
 
 SHIPPED = {
@@ -140,6 +141,12 @@ SHIPPED = {
         points=np.array([[0.012, 0.022, 0.0], [-0.012, 0.022, 0.0], [0.0, 0.0, 0.0], [-0.012, -0.022, 0.0],
                          [0.012, -0.022, 0.0]]),
         colors=DEFAULT_DOT_COLORS[:5], dot_radius=0.004, facing="+z"),
+    # The planning scenarios' 6-point object (plan_sim1, plan_sim2: a 40 x 60 mm grid).
+    "target_object_6dots": TargetModel(
+        name="target_object_6dots",
+        points=np.array([[0.02, 0.03, 0.0], [-0.02, 0.03, 0.0], [0.02, 0.0, 0.0], [-0.02, 0.0, 0.0], [0.02, -0.03, 0.0],
+                         [-0.02, -0.03, 0.0]]),
+        colors=DEFAULT_DOT_COLORS[:6], dot_radius=0.004, facing="+z"),
 }
 
 

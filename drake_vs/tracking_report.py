@@ -69,7 +69,22 @@ def tracking_metrics(loop, log) -> dict:
         "final_position_error_xyz_m": position_errors[-1].tolist(),
         "lowest_margin_px": float(margins.min()),
         "tracked_until_plan_end": bool(log.t[-1] >= tracking.end_time - 1e-9),
+        **_true_image_errors(loop, log, during),
     }
+
+
+def _true_image_errors(loop, log, during) -> dict:
+    """A rendered run's image errors of the true projections (the point camera's record, log
+    columns ``x_true*``, ``y_true*``) rather than of the dot tracker's measurements."""
+    cols, n = log.extra_columns, log.num_points
+    if "x_true0" not in cols:
+        return {}
+    true = np.stack([np.column_stack([cols[f"x_true{i}"], cols[f"y_true{i}"]]) for i in range(n)], axis=1)
+    xi = np.stack([np.column_stack([cols[f"xi_u{i}"], cols[f"xi_v{i}"]]) for i in range(n)], axis=1)
+    errors = loop.believed_intrinsics.normalized_to_pixel(true) - xi
+    norms = np.linalg.norm(errors, axis=2).max(axis=1)
+    return {"true_rms_px": float(np.sqrt(np.mean(errors[during] ** 2))) if during.any() else float("nan"),
+            "true_final_px": float(norms[-1])}
 
 
 def format_tracking(metrics: dict) -> str:

@@ -95,7 +95,7 @@ def test_unreachable_pose_is_reported(cell, kinematics):
         solve_object_configuration(kinematics, far, cell.q_guess, max_iterations=10)
 
 
-def test_homography_pose_is_exact_on_noise_free_pixels(cell):
+def test_estimated_poses_are_exact_on_noise_free_pixels(cell):
     R = np.array([RotationMatrix(RollPitchYaw(np.radians([180 + a, -30 + 2 * a, a]))).matrix() for a in range(5)])
     p = np.array([[0.01 * a, -0.02, 0.35 + 0.01 * a] for a in range(5)])
     P = np.einsum("kij,nj->kni", R, cell.points_O) + p[:, None]
@@ -103,10 +103,18 @@ def test_homography_pose_is_exact_on_noise_free_pixels(cell):
     p_est, R_est = estimate_object_poses(pixels, cell.points_O, cell.intrinsics)
     np.testing.assert_allclose(p_est, p, atol=1e-12)
     np.testing.assert_allclose(R_est, R, atol=1e-10)
-    with pytest.raises(PoseEstimationError, match="not coplanar"):
-        bent = cell.points_O.copy()
-        bent[0, 2] = 0.01
-        estimate_object_poses(pixels, bent, cell.intrinsics)
+    # drake_vs.pose's estimator (EPnP) also takes an object whose points are not coplanar.
+    bent = cell.points_O.copy()
+    bent[0, 2] = 0.01
+    P = np.einsum("kij,nj->kni", R, bent) + p[:, None]
+    p_est, R_est = estimate_object_poses(cell.intrinsics.normalized_to_pixel(P[..., :2] / P[..., 2:]), bent,
+                                         cell.intrinsics)
+    np.testing.assert_allclose(p_est, p, atol=1e-12)
+    np.testing.assert_allclose(R_est, R, atol=1e-10)
+    with pytest.raises(PoseEstimationError, match=r"frame 2: .*collinear"):
+        edge_on = pixels.copy()
+        edge_on[2, :, 1] = 240.0  # the plane seen edge-on: the image points on a line
+        estimate_object_poses(edge_on, cell.points_O, cell.intrinsics)
 
 
 def test_workcell_errors_name_the_file_and_field(tmp_path):

@@ -57,7 +57,6 @@ from drake_vs.loops.parts import (
     desired_measurement,
     ideal_measurement,
 )
-from drake_vs.loops.tracking_parts import TrackingParts, add_plan_goal, connect_tracking
 from drake_vs.loops.protocol import (
     ControllerPorts,
     Goal,
@@ -68,6 +67,7 @@ from drake_vs.loops.protocol import (
     SampleRecord,
     ViewPorts,
 )
+from drake_vs.loops.tracking_parts import TrackingParts, add_plan_goal, connect_tracking
 from drake_vs.scenario import (
     Geometry,
     Scenario,

@@ -18,7 +18,6 @@ from drake_vs.scenario.demonstrations import scenario_folder
 from drake_vs.scenario.errors import Where
 from drake_vs.scenario.ranges import Range, check_ranges
 
-
 #: What ``simulate`` does with a planning scenario: track the plan, track the raw Kalman reference
 #: (seed Fig. 6.11: no optimization step), or regulate to ``poses.X_CO_desired`` (no tracking).
 TRACKS = ("plan", "reference", "none")
