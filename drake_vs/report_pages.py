@@ -18,7 +18,9 @@ from pathlib import Path
 from drake_vs.html_page import Page, Section
 
 RUN_FIGURES = (("plot.png", "features, scene, camera path, twist and errors"),
-               ("joints.png", "joint positions, velocities and torques"))
+               ("joints.png", "joint positions, velocities and torques"),
+               ("tracking.png", "tracking the plan (seed Fig. 6.10): desired and tracked image paths, u/v errors, "
+                                "object position errors and velocities"))
 
 
 def write_run_page(result, out: Path, written=()) -> Path:

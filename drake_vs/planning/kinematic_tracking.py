@@ -14,8 +14,8 @@ follows it).  ``xi`` is the plan's
 first-order hold and ``xi_dot`` its per-step rate, as the trajectory source outputs them
 (:func:`~drake_vs.planning.trajectory.feature_trajectory`, :func:`~drake_vs.planning.trajectory.feed_forward_trajectory`).
 
-The Drake arm loop (issue 10, phase 2b) adds
-the dynamics, the differential IK's limits and the rendered camera.
+The Drake arm loop (a planning scenario with ``planning.track``, :mod:`drake_vs.loops.tracking_parts`)
+adds the dynamics, the differential IK's limits and the rendered camera.
 """
 
 from __future__ import annotations
