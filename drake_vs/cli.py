@@ -155,6 +155,15 @@ def _simulate(args) -> int:
 
     scenario = load_scenario(args.scenario)
     out = results_folder(args.out, scenario.name)  # checked before the run, not after it
+    if tracks(scenario) != "none":  # plan now (once), with a progress bar on a terminal
+        from drake_vs.progress import StepProgress
+        from drake_vs.scenario_planning import tracking_plan
+
+        progress = StepProgress("planning")
+        try:
+            tracking_plan(scenario, progress=None if args.quiet else progress)
+        finally:
+            progress.close()
     views = RunViews(scenario, meshcat=args.meshcat, realtime=args.realtime, quiet=args.quiet)
     if views.url:
         print(f"meshcat    {views.url}  (live while the run goes; replay.html keeps it)", flush=True)

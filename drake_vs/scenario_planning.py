@@ -91,11 +91,13 @@ def plan_scenario(scenario: Scenario, demonstrations: list[Demonstration] | None
 _PLANS: dict[str, Plan] = {}
 
 
-def tracking_plan(scenario: Scenario) -> Plan:
+def tracking_plan(scenario: Scenario, progress: Callable[[int, int], None] | None = None) -> Plan:
     """The plan a tracking scenario executes: ``planning.plan_file`` loaded, or planned from
-    the scenario's demonstrations (once per process for the same scenario text).  A saved plan
-    for another object is a ScenarioError naming ``planning.plan_file``."""
+    the scenario's demonstrations (once per process for the same scenario text; ``progress``
+    follows the steps).  A saved plan for another object is a ScenarioError naming
+    ``planning.plan_file``; a plan that cannot be made one naming ``demonstrations``."""
     from drake_vs.planning.plan_io import PlanFileError, load_plan
+    from drake_vs.planning.pose_estimation import PoseEstimationError
     from drake_vs.scenario import scenario_to_yaml
 
     config = planning_config(scenario)
@@ -115,8 +117,8 @@ def tracking_plan(scenario: Scenario) -> Plan:
     key = scenario_to_yaml(scenario) + f"\nsource: {scenario.source}"
     if key not in _PLANS:
         try:
-            _PLANS[key] = plan_scenario(scenario).plan
-        except (PlanningError, DemonstrationFileError) as error:
+            _PLANS[key] = plan_scenario(scenario, progress=progress).plan
+        except (PlanningError, DemonstrationFileError, PoseEstimationError) as error:
             scenario.where("demonstrations").fail(f"the plan to track cannot be made: {error}")
     return _PLANS[key]
 
