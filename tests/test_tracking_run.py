@@ -52,6 +52,26 @@ def test_simulate_plan_sim1_tracks_the_plan_to_under_half_a_pixel(sim1_run):
     assert_png_drawn(out / "tracking.png")
 
 
+def test_a_stiff_joint_servo_approaches_the_kinematic_tracking(sim1_run):
+    """The same law on the arm's exact kinematics with a perfect joint servo
+    (``track_kinematically``, computed without Drake) is what the arm loop tends to as its
+    joint servo stiffens: measured RMS 0.073 px kinematic, 0.099 px at kp = 4e4, kd = 400
+    (200 rad/s), 0.41 px at the default kp = 400, kd = 40 (20 rad/s)."""
+    from drake_vs.planning.kinematic_tracking import track_kinematically
+    from drake_vs.planning.trajectory import seed_gains
+
+    out, _ = sim1_run
+    default = json.loads((out / "summary.json").read_text())["extra"]["tracking"]
+    scenario = load_scenario("plan_sim1")
+    plan = tracking_plan(scenario)
+    assert default["gains_per_s"] == pytest.approx(list(seed_gains(scenario.controller.period)))
+    kinematic = track_kinematically(plan, default["gains_per_s"]).rms_during_plan()
+    stiff = simulate(scenario_with(scenario, **{"robot.kp": 4.0e4, "robot.kd": 400.0, "simulation.duration": 4.0}))
+    stiff_rms = tracking_metrics(stiff.loop, stiff.log)["rms_px"]
+    assert abs(stiff_rms - kinematic) < 0.05
+    assert default["rms_px"] - kinematic > 0.2
+
+
 def test_convergence_is_not_declared_before_the_plans_end(sim1_run):
     out, _ = sim1_run
     summary = json.loads((out / "summary.json").read_text())
