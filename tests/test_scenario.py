@@ -139,12 +139,13 @@ def test_every_range_is_documented_beside_its_field():
     import re
     from pathlib import Path
 
-    from drake_vs.scenario import camera, robot, sensor, simulation, target
+    from drake_vs.scenario import camera, planning, robot, sensor, simulation, target
 
     doc = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
     sections = {"camera": camera.RANGES, "target": target.RANGES, "simulation": simulation.RANGES,
                 "sensor": sensor.RANGES, "robot": robot.RANGES,
-                "integrator": simulation.INTEGRATOR_RANGES, "calibration_error": sensor.CALIBRATION_RANGES}
+                "integrator": simulation.INTEGRATOR_RANGES, "calibration_error": sensor.CALIBRATION_RANGES,
+                "planning": planning.RANGES}
     for section, ranges in sections.items():
         for name, rng in ranges.items():
             rows = [line for line in doc.splitlines()
