@@ -104,7 +104,8 @@ def _angular_rates(theta_u: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def plot_tracking(result, path: Path) -> Path:
-    """tracking.png: (a) desired (dashed) against tracked (solid) image paths, boxed, in pixels;
+    """tracking.png: (a) desired (dashed) against tracked (solid) image paths, boxed, in pixels
+    (dotted: the plan's field-of-view bound);
     (b) u and (c) v errors per feature; (d) x/y/z object position errors; (e) linear and (f)
     angular object velocity in C, tracked (finite differences of the logged pose) against the
     planned twist (dashed)."""
@@ -128,6 +129,10 @@ def plot_tracking(result, path: Path) -> Path:
 
     ax = axes[0, 0]
     ax.add_patch(plt.Rectangle((-0.5, -0.5), K.width, K.height, fill=False, color="k", lw=1.5))
+    margin = tracking.plan.config.image_margin_px if tracking.plan.config is not None else None
+    if margin:  # the plan's field of view (I-3)
+        ax.add_patch(plt.Rectangle((-0.5 + margin, -0.5 + margin), K.width - 2 * margin, K.height - 2 * margin,
+                                   fill=False, color="gray", ls=":", lw=1.0))
     for i in range(n):
         ax.plot(desired_pixels[:, i, 0], desired_pixels[:, i, 1], "--", color=colors[i], lw=2.0)
         ax.plot(pixels[:, i, 0], pixels[:, i, 1], "-", color=colors[i], lw=1.0, label=f"feature {i}")
