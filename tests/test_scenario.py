@@ -139,10 +139,10 @@ def test_every_range_is_documented_beside_its_field():
     import re
     from pathlib import Path
 
-    from drake_vs.scenario import camera, robot, sensor, simulation, target
+    from drake_vs.scenario import camera, controller, robot, sensor, simulation, target
 
     doc = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
-    sections = {"camera": camera.RANGES, "target": target.RANGES, "simulation": simulation.RANGES,
+    sections = {"camera": camera.RANGES, "controller": controller.RANGES, "target": target.RANGES, "simulation": simulation.RANGES,
                 "sensor": sensor.RANGES, "robot": robot.RANGES,
                 "integrator": simulation.INTEGRATOR_RANGES, "calibration_error": sensor.CALIBRATION_RANGES}
     for section, ranges in sections.items():
@@ -176,3 +176,91 @@ def test_a_run_too_long_to_finish_is_refused_with_its_cost():
     with pytest.raises(ScenarioError, match=r"simulation.max_steps: the run would take at least 1e\+11 simulator "
                                             r"steps .* raise simulation.max_steps to run it"):
         simulate(s)
+
+
+# ----------------------------------------------------------------- controller: the laws' keys
+
+@pytest.mark.parametrize("lines,check", [
+    ("  law: pbvs\n  pose_source: true\n", lambda c: c.law == "pbvs" and c.true_pose),
+    ("  law: pbvs\n  pose_source: estimated\n  pbvs_translation: target_in_camera\n",
+     lambda c: not c.true_pose and c.pbvs_translation == "target_in_camera"),
+    ("  law: hybrid\n  reference_point: 2\n", lambda c: c.reference_point == 2),
+    ("  law: hybrid\n  reference_point: [0.0, 0.05, 0.0]\n", lambda c: c.reference_point == [0.0, 0.05, 0.0]),
+    ("  law: partitioned\n  gain_wz: 0.8\n  gain_vz: 0.3\n", lambda c: (c.gain_wz, c.gain_vz) == (0.8, 0.3)),
+    ("  law: pbvs\n  discretization: exact_hold\n", lambda c: c.discretization == "exact_hold"),
+])
+def test_law_keys_load_and_reach_the_servo_parameters(lines, check):
+    from drake_vs.scenario import servo_parameters
+
+    s = scenario_from_yaml(BASE.replace("controller:\n", "controller:\n" + lines), "laws.yaml")
+    assert check(s.controller)
+    p = servo_parameters(s)
+    assert p.law.value == s.controller.law and p.gain == s.controller.gain
+    if s.controller.law == "partitioned":
+        assert (p.gain_wz, p.gain_vz) == (s.controller.gain_wz, s.controller.gain_vz)
+    if s.controller.law == "hybrid":
+        expected = s.controller.reference_point
+        assert p.reference_point == (tuple(expected) if isinstance(expected, list) else expected)
+    if s.controller.discretization == "exact_hold":
+        assert p.discretization.value == "exact_hold"
+
+
+def test_a_law_ignores_the_fields_of_the_others():
+    """A sweep sets controller.law on one scenario: another law's fields must not refuse it."""
+    from drake_vs.scenario import servo_parameters
+
+    s = scenario_from_yaml(BASE.replace("controller:\n", "controller:\n  reference_point: 1\n  gain_wz: 2.0\n"
+                                        "  pbvs_translation: target_in_camera\n  discretization: exact_hold\n"), "x.yaml")
+    for law in ("ibvs", "pbvs", "hybrid", "partitioned"):
+        p = servo_parameters(scenario_with(s, **{"controller.law": law}))
+        assert p.law.value == law
+        assert (p.reference_point == 1) == (law == "hybrid")
+        assert (p.gain_wz == 2.0) == (law == "partitioned")
+
+
+@pytest.mark.parametrize("lines,message", [
+    ("  law: pbvz\n", r"laws.yaml: controller.law: unknown value 'pbvz'; expected one of ibvs, pbvs, hybrid, partitioned"),
+    ("  pbvs_translation: camera\n", r"controller.pbvs_translation: unknown value 'camera'"),
+    ("  pose_source: false\n", r"controller.pose_source: unknown value 'False'"),
+    ("  pose_source: guessed\n", r"controller.pose_source: unknown value 'guessed'"),
+    ("  reference_point: 4\n", r"controller.reference_point: point index 4 is not one of the target's points 0 .. 3"),
+    ("  reference_point: [0.0, 1.0]\n", r"controller.reference_point: a point in O is \[x, y, z\] \(m\), got 2 numbers"),
+    ("  reference_point: [0.0, 1.0e+9, 0.0]\n", r"controller.reference_point\[1\]: 1e9 m is outside its range"),
+    ("  reference_point: centre\n", r"controller.reference_point: expected a list or a whole number, got 'centre'"),
+    ("  gain_wz: -1.0\n", r"controller.gain_wz: -1 1/s is outside its range \(0, 10000\]"),
+    ("  gain_vz: 150.0\n", r"controller.gain_vz: 150 1/s with period 0.04 s gives lambda T = 6 > 4"),
+    ("  damping: -0.1\n", r"controller.damping: must be >= 0"),
+    ("  max_linear_speed: 1.0e+6\n", r"controller.max_linear_speed: 1e6 m/s is outside its range"),
+    ("  law: pbvs\n  discretization: exact_hold\n  pseudo_inverse: damped\n", r"controller.discretization: 'exact_hold' is a closed form"),
+    ("  discretization: held\n", r"controller.discretization: unknown value 'held'"),
+])
+def test_bad_law_keys_name_the_field(lines, message):
+    with pytest.raises(ScenarioError, match=message):
+        scenario_from_yaml(BASE.replace("controller:\n", "controller:\n" + lines), "laws.yaml")
+
+
+@pytest.mark.parametrize("changes,message", [
+    ({"controller.gain": 101.0}, r"controller.gain: 101 1/s with period 0.04 s gives lambda T = 4.04 > 4"),
+    ({"controller.period": 31.0, "controller.gain": 0.1}, r"controller.period: 31 s is longer than simulation.duration \(30 s\)"),
+    ({"controller.period": 1e-7}, r"controller.period: 1e-7 s is outside its range 0 or \[1e-6, 1e6\] s"),
+    ({"controller.depth": "constant", "controller.constant_depth": 2e4}, r"controller.constant_depth: 20000 m is outside"),
+    ({"controller.law": "pbvs", "controller.depth": "constant", "controller.constant_depth": 1.0},
+     r"controller.depth: 'constant' does not apply to law pbvs"),
+    ({"controller.law": "hybrid", "controller.discretization": "exact_hold", "controller.period": 0.0},
+     r"controller.discretization: 'exact_hold' needs a sampled law"),
+])
+def test_controller_ranges(changes, message):
+    with pytest.raises(ScenarioError, match=message):
+        scenario_with(load_scenario("tutorial4pts"), **changes)
+    # lambda T at the limit and a continuous law with a large gain are accepted
+    scenario_with(load_scenario("tutorial4pts"), **{"controller.gain": 100.0})
+    scenario_with(load_scenario("tutorial4pts"), **{"controller.gain": 1000.0, "controller.period": 0.0})
+
+
+def test_law_keys_survive_the_yaml_round_trip():
+    from drake_vs.scenario import scenario_to_yaml
+
+    s = scenario_from_yaml(BASE.replace("controller:\n", "controller:\n  law: hybrid\n  pose_source: true\n"
+                                        "  reference_point: [0.0, 0.1, 0.0]\n"), "rt.yaml")
+    back = scenario_from_yaml(scenario_to_yaml(s), "back.yaml")
+    assert back.controller == s.controller or (back.controller.true_pose and back.controller.reference_point == [0.0, 0.1, 0.0])

@@ -29,6 +29,7 @@ from drake_vs.scenario.schema import (
     derive_geometry,
     ibvs_parameters,
     make_intrinsics,
+    servo_parameters,
     target_points,
 )
 from drake_vs.scenario.sensor import CalibrationErrorConfig, SensorConfig
@@ -40,6 +41,7 @@ __all__ = [
     "PlanningSection", "PosesConfig", "RobotConfig", "Scenario", "ScenarioError", "SensorConfig", "SimulationConfig", "TargetConfig", "Where", "believed_intrinsics",
     "checked_transform", "derive_geometry", "ibvs_parameters", "load_scenario", "make_intrinsics", "planning_config",
     "planning_workcell",
-    "resolve_scenario_path", "scenario_from_yaml", "scenario_to_yaml", "scenario_with", "shipped_scenario_names",
+    "resolve_scenario_path", "scenario_from_yaml", "scenario_to_yaml", "scenario_with", "servo_parameters",
+    "shipped_scenario_names",
     "shipped_scenario_path", "target_points",
 ]

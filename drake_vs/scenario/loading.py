@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import difflib
+import types
 import typing
 from importlib import resources
 from pathlib import Path
@@ -183,6 +184,16 @@ def check_value_type(value, hint, source: str, where: str) -> None:
         if type(None) in args or hint is type(None):
             return
         raise ScenarioError(f"{source}: {where}: a value is required, got nothing")
+    options = [a for a in args if a is not type(None)] if typing.get_origin(hint) in (typing.Union, types.UnionType) else []
+    if len(options) > 1:  # e.g. ``list[float] | int``: any one of them
+        for option in options:
+            try:
+                check_value_type(value, option, source, where)
+                return
+            except ScenarioError:
+                pass
+        raise ScenarioError(f"{source}: {where}: expected {' or '.join(_type_name(o) for o in options)}, got "
+                            f"{short_repr(value)}")
     base = next((a for a in args if a is not type(None)), hint) if args and typing.get_origin(hint) is not list else hint
     if base is Transform:
         _check_transform(value, source, where)
@@ -204,6 +215,12 @@ def check_value_type(value, hint, source: str, where: str) -> None:
         (item,) = typing.get_args(base)
         for i, element in enumerate(value):
             check_value_type(element, item, source, f"{where}[{i}]")
+
+
+def _type_name(hint) -> str:
+    if typing.get_origin(hint) is list:
+        return "a list"
+    return {float: "a number", int: "a whole number", bool: "true or false", str: "text"}.get(hint, str(hint))
 
 
 def _finite_numbers(values) -> bool:

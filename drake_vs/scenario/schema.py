@@ -45,9 +45,13 @@ class Scenario:
         """Check values (not just types); raises ScenarioError naming the field."""
         self.camera.validate(self.where("camera"))
         self.target.validate(self.where("target"), has_robot=self.robot is not None)
-        self.controller.validate(self.where("controller"))
-        self.simulation.validate(self.where("simulation"), (self.camera.width, self.camera.height))
         p_OP = self.target.p_OP()
+        self.controller.validate(self.where("controller"), num_points=len(p_OP))
+        self.simulation.validate(self.where("simulation"), (self.camera.width, self.camera.height))
+        if self.controller.period > self.simulation.duration:
+            self.where("controller.period").fail(
+                f"{self.controller.period:g} s is longer than simulation.duration ({self.simulation.duration:g} s): "
+                "the run would not reach its second sample")
         self.sensor.validate(self.where("sensor"), p_OP, self.controller.period,
                              resolved_rate_arm=self.robot is not None and self.robot.resolved_rate)
         validate_planning_sections(self)
@@ -92,3 +96,9 @@ def derive_geometry(scenario: Scenario) -> Geometry:
 def ibvs_parameters(scenario: Scenario, period: float | None = None):
     """The IBVS law's parameters of a scenario (``period`` overrides the controller's)."""
     return scenario.controller.ibvs_parameters(scenario.where("controller"), period)
+
+
+def servo_parameters(scenario: Scenario, period: float | None = None, exact_hold: bool = True):
+    """The servo law's parameters (:class:`drake_vs.features.ServoParameters`) of a scenario
+    (``period`` overrides the controller's; see :meth:`ControllerConfig.servo_parameters`)."""
+    return scenario.controller.servo_parameters(scenario.where("controller"), period, exact_hold)
