@@ -87,6 +87,11 @@ def run_log(loop: Loop, root_context) -> RunLog:
         for i in range(true_features.shape[1] // 2):
             extra[f"x_true{i}"] = true_features[:, 2 * i]
             extra[f"y_true{i}"] = true_features[:, 2 * i + 1]
+    if "law_error" in signals:
+        extra.update({f"law_e{i}": e for i, e in enumerate(signals["law_error"].T)})
+    if "pose_valid" in signals:
+        extra["pose_valid"] = signals["pose_valid"][:, 0]
+        extra["pose_rms"] = signals["pose_rms"][:, 0]
     if "joint_velocity_command" in signals:
         extra.update({f"qdot_cmd{j}": qd for j, qd in enumerate(signals["joint_velocity_command"].T)})
     return RunLog(t=t, features=features, desired_features=loop.desired_features, twist=signals["twist"],

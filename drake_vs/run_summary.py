@@ -81,8 +81,26 @@ def summarize(loop: Loop, log: RunLog, outcome: Outcome, root_context, wall_time
         accuracy=scenario.simulation.integrator.accuracy,
         controller_period=scenario.controller.period,
         depth_mode=scenario.controller.depth,
-        extra=_arm_summary(loop, log, joints_hit, torques_hit, conditions),
+        extra={**_arm_summary(loop, log, joints_hit, torques_hit, conditions), **_law_summary(loop, log)},
     )
+
+
+def _law_summary(loop: Loop, log: RunLog) -> dict:
+    """A law other than ibvs: its name and final error; an estimated pose: the estimate's
+    final reprojection RMS (px) and how many rows had no valid estimate."""
+    c = loop.scenario.controller
+    if c.law == "ibvs":
+        return {}
+    cols = log.extra_columns
+    law_error = np.column_stack([cols[k] for k in cols if k.startswith("law_e")])
+    extra = {"law": c.law, "final_law_error_norm": float(np.linalg.norm(law_error[-1]))}
+    if c.uses_pose:
+        extra["pose_source"] = "true" if c.true_pose else "estimated"
+    if "pose_rms" in cols:
+        rms = float(cols["pose_rms"][-1])
+        extra["pose_estimate"] = {"final_reprojection_rms_px": rms if np.isfinite(rms) else None,
+                                  "invalid_rows": int(np.sum(cols["pose_valid"] < 0.5))}
+    return extra
 
 
 def _empty_summary(loop: Loop, outcome: Outcome, wall_time: float, steps: int) -> RunSummary:

@@ -21,6 +21,8 @@ class Verdict(str, Enum):
       (``L_hat^+ e ~ 0`` with ``e != 0``).
     * ``singular``: the interaction matrix lost rank (condition number beyond the limit).
     * ``features_lost``: a feature left the image or went behind the camera.
+    * ``pose_invalid``: a pose-based law's pose estimate became invalid (too few points, a
+      degenerate configuration, the target behind the camera); the reason is the estimator's.
     * ``limit_reached``: a joint or torque limit stopped the robot (arm scenarios).
     * ``time_out``: the duration elapsed without any of the above.
     * ``error``: a system refused its input mid-run (e.g. an all-black camera image) or the
@@ -34,6 +36,7 @@ class Verdict(str, Enum):
     LOCAL_MINIMUM = "local_minimum"
     SINGULAR = "singular"
     FEATURES_LOST = "features_lost"
+    POSE_INVALID = "pose_invalid"
     LIMIT_REACHED = "limit_reached"
     TIME_OUT = "time_out"
     ERROR = "error"

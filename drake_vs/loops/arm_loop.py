@@ -7,7 +7,9 @@ Resolved-rate control (``robot.control: resolved_rate``)::
     (q0 + DiscreteTimeIntegrator) ─► desired_state [q_d; qdot_d] ─► pd_acceleration ─► inverse_dynamics
     ─generalized_force─► [torque_hold] ─► torque_saturation ─actuation─► plant
 
-The IBVS law is evaluated (continuous, no state) when the differential IK samples it, every
+The law (``controller.law``: ``ibvs_controller``, or a ``servo_controller`` with, for pbvs and
+hybrid, a ``pose_estimator`` on the measured pixels or the true ``relative_pose``) is evaluated
+(continuous, no state) when the differential IK samples it, every
 frame period T: the twist of frame k is computed from frame k and applied from t_k, without
 delay.  With a rendered camera, ``rgbd_sensor ─► feature_extractor`` replaces the ideal
 measurement (the point camera stays, for the record) and the IK samples ``latency`` after each
@@ -44,12 +46,13 @@ from drake_vs.loops.arm_parts import (
 )
 from drake_vs.loops.parts import (
     add_goal,
-    add_ibvs_controller,
     add_judge,
+    add_law,
     add_loggers,
     add_point_camera,
     desired_measurement,
     ideal_measurement,
+    law_rows,
 )
 from drake_vs.loops.protocol import (
     ControllerPorts,
@@ -67,8 +70,8 @@ from drake_vs.scenario import (
     ScenarioError,
     believed_intrinsics,
     checked_transform,
-    ibvs_parameters,
     make_intrinsics,
+    servo_parameters,
     target_points,
 )
 from drake_vs.scenario.poses import check_points_in_front
@@ -108,9 +111,12 @@ class ArmControl:
 
 
 def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, q0: np.ndarray, arm_plant,
-                    measurement: Measurement, goal: Goal, delay: float, continuous_torque_law: bool) -> ArmControl:
+                    measurement: Measurement, goal: Goal, delay: float, continuous_torque_law: bool,
+                    geometry: Geometry, intrinsics, believed) -> ArmControl:
     """Resolved rate (the law's twist through differential IK and joint computed torque) or
-    visual computed torque, per ``robot.control``."""
+    visual computed torque, per ``robot.control``.  The law (``controller.law``) is evaluated
+    when the IK samples it: continuous (period 0), without the exact-hold discretization (the
+    IK holds joint rates, not the camera twist)."""
     robot, T = scenario.robot, scenario.controller.period
     if not robot.resolved_rate:
         law = add_visual_computed_torque(builder, arm, robot, measurement, goal, arm_plant.state,
@@ -119,7 +125,9 @@ def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, 
         return ArmControl(controller, law.actuation_output, not continuous_torque_law, None, [],
                           {"twist": controller.camera_twist})
     use_validity = scenario.sensor.rendered or scenario.simulation.on_feature_loss == "continue"
-    controller = add_ibvs_controller(builder, ibvs_parameters(scenario, period=0.0), measurement, goal, use_validity)
+    controller = add_law(builder, scenario, servo_parameters(scenario, period=0.0, exact_hold=False), measurement,
+                         goal, use_validity, target_points(scenario), geometry, intrinsics, believed,
+                         arm_plant.camera_pose, arm_plant.target_pose)
     resolved_rate = add_resolved_rate(builder, arm, robot, q0, controller.camera_twist, T, delay)
     torque_command = add_joint_computed_torque(builder, arm, robot.kp, robot.kd, robot.ki, arm_plant.state,
                                                resolved_rate.desired_state)
@@ -128,7 +136,7 @@ def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, 
                                       "joint_velocity_command": ik.joint_velocity_command_output},
                             T, suffix="_ik_record")
     return ArmControl(controller, torque_command, False, resolved_rate,
-                      [SampleRecord(ik_record.pop("sample_time"), ik_record, offset=delay)], {})
+                      [SampleRecord(ik_record.pop("sample_time"), ik_record, offset=delay)], law_rows(controller))
 
 
 def add_arm_judge(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, arm_plant, measurement: Measurement,
@@ -182,7 +190,8 @@ def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, exte
         rendered, measurement = add_rendered_camera(builder, arm_plant, arm.mount, sensor, target, intrinsics,
                                                     believed, T, point_camera.depths_output)
     goal = add_goal(builder, *desired_measurement(geometry, p_OP, intrinsics, believed))
-    control = add_arm_control(builder, scenario, arm, q0, arm_plant, measurement, goal, delay, continuous_torque_law)
+    control = add_arm_control(builder, scenario, arm, q0, arm_plant, measurement, goal, delay, continuous_torque_law,
+                              geometry, intrinsics, believed)
     torque_limits = robot.torque_limit_scale * arm.torque_limits
     plant_holds_torque = robot.discrete_plant and abs(robot.plant_time_step - robot.torque_period) < 1e-12
     applied, saturated = add_torque_saturation(

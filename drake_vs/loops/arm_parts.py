@@ -109,7 +109,7 @@ def add_rendered_camera(builder: DiagramBuilder, arm_plant: ArmPlantPorts, mount
     else:
         builder.Connect(model_depths, extractor.model_depths_input)
     measurement = Measurement(extractor.features_output, extractor.depths_output, extractor.valid_output,
-                              extractor.detections_output)
+                              extractor.detections_output, extractor.pixels_output)
     return RenderedCamera(rgbd, extractor), measurement
 
 

@@ -6,10 +6,15 @@
     desired_depths ───┤
                       ▼
     free_camera ─camera_pose─► point_camera ─features, depths─► ibvs_controller ─camera_twist─┐
+                                 (or servo_controller)
         ▲                          ▲                                  │                      │
         │                   target_pose (constant X_WO,               ▼                      │
         │                   or MovingTarget)                     run_judge                   │
         └────────────────────────────────────────────────────────────────────────────────────┘
+
+The law is ``controller.law``: ``IbvsController`` for ibvs, else a ``ServoController``; pbvs
+and hybrid also get the pose of the target, from a ``pose_estimator`` on the point camera's
+pixels (believed intrinsics) or the true one (``relative_pose``), and a constant desired pose.
 
 Loggers record the features, the camera and target poses (rows, at the samples) and, for a
 sampled law, the controller's record of each sample (its time and twist).
@@ -22,12 +27,13 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_vs.loops.parts import (
     add_goal,
-    add_ibvs_controller,
     add_judge,
+    add_law,
     add_loggers,
     add_point_camera,
     desired_measurement,
     ideal_measurement,
+    law_rows,
 )
 from drake_vs.loops.protocol import FreeCameraParts, LogPlan, Loop, SampleRecord, ViewPorts
 from drake_vs.scenario import (
@@ -35,8 +41,8 @@ from drake_vs.scenario import (
     Scenario,
     believed_intrinsics,
     derive_geometry,
-    ibvs_parameters,
     make_intrinsics,
+    servo_parameters,
     target_points,
 )
 from drake_vs.se3 import pose_vector_from_rigid_transform
@@ -60,7 +66,7 @@ def build_free_camera_loop(scenario: Scenario, extend=None) -> Loop:
     believed = believed_intrinsics(scenario)
     geometry = derive_geometry(scenario)
     p_OP = target_points(scenario)
-    parameters = ibvs_parameters(scenario)
+    parameters = servo_parameters(scenario)
     sim = scenario.simulation
     builder = DiagramBuilder()
 
@@ -72,8 +78,8 @@ def build_free_camera_loop(scenario: Scenario, extend=None) -> Loop:
                                     target_pose)
     measurement = ideal_measurement(point_camera)
     goal = add_goal(builder, *desired_measurement(geometry, p_OP, intrinsics, believed))
-    controller = add_ibvs_controller(builder, parameters, measurement, goal,
-                                     use_validity=sim.on_feature_loss == "continue")
+    controller = add_law(builder, scenario, parameters, measurement, goal, sim.on_feature_loss == "continue", p_OP,
+                         geometry, intrinsics, believed, free_camera.camera_pose_output, target_pose)
     builder.Connect(controller.camera_twist, free_camera.camera_twist_input)
     # An all-discrete loop is judged at its samples; one that integrates between samples (a
     # continuous law, or an integrated camera motion) at every step, as its state changes.
@@ -83,7 +89,7 @@ def build_free_camera_loop(scenario: Scenario, extend=None) -> Loop:
 
     row_period = parameters.period if parameters.sampled else sim.log_period
     rows = {"features": measurement.features, "camera_pose": free_camera.camera_pose_output,
-            "target_pose": target_pose}
+            "target_pose": target_pose, **law_rows(controller)}
     records = []
     if parameters.sampled:
         held = controller.system

@@ -22,13 +22,15 @@ from drake_vs.scenario import Geometry, Scenario
 @dataclass(frozen=True)
 class Measurement:
     """The output ports of what the controller measures: ``features`` (2N normalized),
-    ``depths`` (N, m, NaN when unknown), ``valid`` (N, 0/1) and, for a rendered camera,
-    ``detections`` (the reasons a dot is invalid)."""
+    ``depths`` (N, m, NaN when unknown), ``valid`` (N, 0/1), for a rendered camera
+    ``detections`` (the reasons a dot is invalid), and the ``pixels`` they come from."""
 
     features: OutputPort
     depths: OutputPort
     valid: OutputPort
     detections: OutputPort | None = None
+    #: (2N) the measured pixels ``u0, v0, ...`` (what a PoseEstimator reads).
+    pixels: OutputPort | None = None
 
 
 @dataclass(frozen=True)
@@ -43,13 +45,32 @@ class Goal:
 
 
 @dataclass(frozen=True)
+class PosePorts:
+    """Where a pose-based law's pose comes from: ``pose_CO`` (7, pose vector of O in C),
+    ``desired_pose_CO`` (7, X_C*O, a constant), and, for an estimated pose, its ``valid`` flag
+    (1), ``rms`` reprojection error (1, px) and ``reason`` (abstract str); ``source`` is the
+    PoseEstimator or the RelativePose system."""
+
+    source: LeafSystem
+    pose_CO: OutputPort
+    desired_pose_CO: np.ndarray
+    valid: OutputPort | None = None
+    rms: OutputPort | None = None
+    reason: OutputPort | None = None
+
+
+@dataclass(frozen=True)
 class ControllerPorts:
     """What a law exposes: the commanded ``camera_twist`` V_C (6, [v; w] in C), its
-    ``interaction_condition`` (1), and the system itself."""
+    ``interaction_condition`` (1), and the system itself; a ServoController law (not ibvs)
+    also its error ``law_error`` (the ``feature_error`` output: 6 for pbvs / hybrid, 2N + 2
+    for partitioned) and, for pbvs / hybrid, where its pose comes from."""
 
     system: LeafSystem
     camera_twist: OutputPort
     interaction_condition: OutputPort
+    law_error: OutputPort | None = None
+    pose: PosePorts | None = None
 
 
 @dataclass

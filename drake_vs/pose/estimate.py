@@ -15,9 +15,8 @@ carries the identity pose (or the warm start) and an infinite RMS, never NaN.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import functools
+from dataclasses import dataclass
 
 import numpy as np
 

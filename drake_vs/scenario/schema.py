@@ -59,6 +59,10 @@ class Scenario:
             self.poses.validate(self.where("poses"), p_OP)
             return
         self.robot.validate(self.where("robot"))
+        if not self.robot.resolved_rate and self.controller.law != "ibvs":
+            self.where("controller.law").fail(
+                f"'{self.controller.law}' needs robot.control: resolved_rate (visual computed torque is an "
+                "image-space law of its own: it takes only law ibvs)")
         if not self.controller.period > 0:
             self.where("controller.period").fail(
                 "an arm scenario needs the camera's frame period (> 0): the IK, the log and the monitor run at it")

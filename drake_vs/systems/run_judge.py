@@ -15,6 +15,9 @@
     - ik_stuck_since (optional)
     - ik_scaling (optional)
     - commanded_position (optional)
+    - law_error (optional)
+    - pose_valid (optional)
+    - pose_reason (optional)
 
 A publish event (periodic at the controller's rate, or at every integrator step when the loop
 integrates between samples) judges the sample and returns
@@ -22,7 +25,9 @@ integrates between samples) judges the sample and returns
 condition holds; the Simulator then stops there.  No Python runs between the judged instants.
 
 Visual checks, in this order: non-finite values, lost features, camera retreat (a depth beyond
-the ``depth_limit`` parameter), convergence (``||s - s*|| <`` tolerance), local minimum (the
+the ``depth_limit`` parameter), an invalid pose estimate (pose-based laws: ``pose_invalid``
+with the estimator's reason), convergence (``||s - s*|| <`` tolerance, or the law's own error
+``||e|| <`` tolerance when ``law_error`` is given: pbvs, hybrid, partitioned), local minimum (the
 twist vanished while the error did not; IBVS only), singular interaction matrix.  An arm loop
 first checks its robot state for non-finite values and its differential IK for a stall longer
 than ``stuck_time`` (``limit_reached``, naming the joints at a limit).
@@ -31,7 +36,9 @@ Inputs: the measurement (``features`` 2N normalized, ``depths`` N m, ``valid`` N
 ``desired_features`` (2N), the controller's ``camera_twist`` (6) and
 ``interaction_condition`` (1); optionally the extractor's ``detections`` (the reasons a dot
 is invalid), and for an arm its ``robot_state`` ``[q; v]``, the IK's ``ik_stuck_since`` (s,
-NaN when not stuck) and ``ik_scaling`` (alpha), and the ``commanded_position`` q_d (rad).
+NaN when not stuck) and ``ik_scaling`` (alpha), and the ``commanded_position`` q_d (rad); for
+a law other than ibvs its error ``law_error`` (the ServoController's ``feature_error``), and
+for an estimated pose the estimator's ``pose_valid`` (1) and ``pose_reason`` (abstract str).
 Numeric parameter: ``depth_limit`` (m), set per run with :meth:`set_depth_limit`.
 """
 
@@ -104,11 +111,13 @@ def RunJudge_(T):
         linearized (Drake converts the whole diagram); the judging runs on doubles."""
 
         def _construct(self, num_points: int, rules: JudgeRules, timing: JudgeTiming, arm: ArmRules | None = None,
-                       num_joints: int = 0, with_detections: bool = False, converter=None):
+                       num_joints: int = 0, with_detections: bool = False, law_error_size: int | None = None,
+                       with_pose: bool = False, converter=None):
             LeafSystem_[T].__init__(self, converter=converter)
             n = self.num_points = int(num_points)
             self.rules, self.timing, self.arm, self.num_joints = rules, timing, arm, num_joints
             self.with_detections = with_detections
+            self.law_error_size, self.with_pose = law_error_size, with_pose
             self.features_input = self.DeclareVectorInputPort("features", 2 * n)
             self.depths_input = self.DeclareVectorInputPort("depths", n)
             self.valid_input = self.DeclareVectorInputPort("valid", n)
@@ -117,6 +126,12 @@ def RunJudge_(T):
             self.interaction_condition_input = self.DeclareVectorInputPort("interaction_condition", 1)
             self.detections_input = (self.DeclareAbstractInputPort("detections", Value[object]())
                                      if with_detections else None)
+            self.law_error_input = (self.DeclareVectorInputPort("law_error", law_error_size)
+                                    if law_error_size is not None else None)
+            self.pose_valid_input = self.pose_reason_input = None
+            if with_pose:
+                self.pose_valid_input = self.DeclareVectorInputPort("pose_valid", 1)
+                self.pose_reason_input = self.DeclareAbstractInputPort("pose_reason", Value[str](""))
             if arm is not None:
                 self.robot_state_input = self.DeclareVectorInputPort("robot_state", 2 * num_joints)
                 self.ik_stuck_since_input = self.DeclareVectorInputPort("ik_stuck_since", 1)
@@ -133,7 +148,7 @@ def RunJudge_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.num_points, other.rules, other.timing, other.arm, other.num_joints,
-                            other.with_detections, converter=converter)
+                            other.with_detections, other.law_error_size, other.with_pose, converter=converter)
 
         def set_depth_limit(self, context, depth_limit: float) -> None:
             """The camera-retreat bound (m) of this run."""
@@ -200,7 +215,17 @@ def RunJudge_(T):
             if depth_max > depth_limit:
                 i = int(np.nanargmax(Z))
                 return Verdict.DIVERGED, f"camera retreat: point {i} at depth {Z[i]:.3g} m beyond the limit {depth_limit:.3g} m"
-            if error2 < rules.tolerance * rules.tolerance:
+            if self.pose_valid_input is not None and self.pose_valid_input.Eval(context)[0] < 0.5:
+                return Verdict.POSE_INVALID, f"the pose estimate is invalid: {self.pose_reason_input.Eval(context)}"
+            if self.law_error_input is not None:  # a law with its own error (pbvs, hybrid, partitioned)
+                law_error = self.law_error_input.Eval(context)
+                law_error2 = float(law_error @ law_error)
+                if not math.isfinite(law_error2):
+                    return Verdict.DIVERGED, "the law's error became non-finite (NaN or inf)"
+                if law_error2 < rules.tolerance * rules.tolerance:
+                    return (Verdict.CONVERGED, f"the law's error ||e|| = {math.sqrt(law_error2):.3g} < tolerance "
+                            f"{rules.tolerance:.3g} (||s - s*|| = {math.sqrt(error2):.3g})")
+            elif error2 < rules.tolerance * rules.tolerance:
                 return Verdict.CONVERGED, f"||s - s*|| = {math.sqrt(error2):.3g} < tolerance {rules.tolerance:.3g}"
             if rules.local_minimum and twist2 < self._factor2 * error2:
                 return (Verdict.LOCAL_MINIMUM,

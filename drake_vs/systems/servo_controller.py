@@ -16,6 +16,7 @@
     - camera_twist
     - feature_error
     - interaction_condition
+    - sample_time
 
 Inputs (normalized image coordinates interleaved ``x0, y0, x1, y1, ...``; depths in metres):
 
@@ -36,7 +37,8 @@ Outputs: ``camera_twist`` ``[v; w]`` (6: m/s and rad/s of C, expressed in C);
 ``feature_error`` (the law's error e: 2N for ibvs, 6 for pbvs and hybrid, 2N + 2 for
 partitioned; entries of lost points and of a law that cannot act are 0); and
 ``interaction_condition`` (1: cond(L_hat), inf when the law cannot act; for a sampled law,
-that of the last sample).  A law that cannot act (fewer than 3 usable points, an invalid pose)
+that of the last sample); ``sample_time`` (1: the time of the held sample, NaN before the
+first; a continuous law reports the current time), as ``IbvsController``'s.  A law that cannot act (fewer than 3 usable points, an invalid pose)
 commands a zero twist; :meth:`stop_reason` says why.
 
 Timing, exactly as ``IbvsController``: ``period = 0`` is the continuous law with direct
@@ -110,11 +112,13 @@ def ServoController_(T):
             if self.parameters.sampled:
                 self._twist_state = self.DeclareDiscreteState(TWIST_SIZE)
                 self._condition_state = self.DeclareDiscreteState(1)
+                self._sample_time_state = self.DeclareDiscreteState(np.full(1, np.nan))
                 self.DeclarePeriodicDiscreteUpdateEvent(self.parameters.period, 0.0, self._update_twist)
                 self.DeclareInitializationDiscreteUpdateEvent(self._update_twist)
                 self.camera_twist_output = self.DeclareStateOutputPort("camera_twist", self._twist_state)
                 self.interaction_condition_output = self.DeclareStateOutputPort(
                     "interaction_condition", self._condition_state)
+                self.sample_time_output = self.DeclareStateOutputPort("sample_time", self._sample_time_state)
                 return
             inputs = {self.input_port_ticket(port.get_index()) for port in self._used_inputs}
             self._law_cache = self.DeclareCacheEntry(
@@ -127,6 +131,8 @@ def ServoController_(T):
                 "interaction_condition", 1,
                 lambda context, out: out.SetAtIndex(0, self._law_cache.Eval(context)[1]),
                 {self._law_cache.ticket()})
+            self.sample_time_output = self.DeclareVectorOutputPort(
+                "sample_time", 1, lambda context, out: out.SetAtIndex(0, context.get_time()), {self.time_ticket()})
 
         # -- measurement
         def measurement(self, context) -> tuple[Measurement, Goal]:
@@ -172,6 +178,7 @@ def ServoController_(T):
             twist, condition = self.compute_law(context)
             discrete_state.get_mutable_vector(self._twist_state).SetFromVector(twist)
             discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
+            discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
 
         def _calc_error(self, context, output):
             output.SetFromVector(self.error_on(*self.measurement(context)))
