@@ -5,6 +5,8 @@
     drake-vs graph SCENARIO [--out FILE]         export the diagram graph (DOT, SVG, PNG)
     drake-vs diagrams [--out DIR]                regenerate the graphs of all shipped scenarios
     drake-vs analyze SCENARIO [--out DIR]        stability report (local, linearized, Lyapunov, region of attraction)
+    drake-vs compare SCENARIO [--laws ibvs,pbvs,hybrid,partitioned] [--out DIR]
+                                                 every servo law from the same start: compare.json/.md/.png
     drake-vs plan SCENARIO_OR_DEMOS [--out DIR]  plan from demonstrations: plan.csv, plan.json, plan.png
     drake-vs list                                list the shipped scenarios
 
@@ -69,6 +71,14 @@ def main(argv: list[str] | None = None) -> int:
                    help="sweep stop tolerance in [1e-15, 0.1] (default: the scenario's)")
     p.add_argument("--processes", type=_whole(1, 256), default=None, help="sweep processes (default: all cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+
+    p = sub.add_parser("compare", help="run each servo law from the same start: compare.json, compare.md, compare.png")
+    p.add_argument("scenario")
+    p.add_argument("--laws", default="ibvs,pbvs,hybrid,partitioned",
+                   help="comma-separated laws to run (ibvs, pbvs, hybrid, partitioned; default: all)")
+    p.add_argument("--out", type=Path, default=None, help="results folder (default: results/<scenario name>/compare)")
+    p.add_argument("--no-plot", action="store_true", help="skip compare.png")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
     p = sub.add_parser("plan", help="plan from demonstrations (a planning scenario, or a demonstrations CSV with "
                                     "--scenario): plan.csv, plan.json, plan.png")
@@ -232,6 +242,21 @@ def _analyze(args) -> int:
     return 0
 
 
+def _compare(args) -> int:
+    from drake_vs.compare import compare_laws, markdown, parse_laws, stderr_progress, write_comparison
+    from drake_vs.output_paths import results_folder
+    from drake_vs.scenario import load_scenario
+
+    laws = parse_laws(args.laws)
+    scenario = load_scenario(args.scenario)
+    out = results_folder(args.out, scenario.name, "compare")  # checked before the runs
+    comparison = compare_laws(scenario, laws, progress=None if args.quiet else stderr_progress)
+    written = write_comparison(comparison, out, plot=not args.no_plot)
+    print(markdown(comparison))
+    print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
 def _plan(args) -> int:
     from drake_vs.planning import (
         DemonstrationFileError,
@@ -282,7 +307,7 @@ def _plan(args) -> int:
     return 0
 
 
-_COMMANDS = {"analyze": _analyze, "plan": _plan, "simulate": _simulate, "graph": _graph, "diagrams": _diagrams, "list": _list}
+_COMMANDS = {"analyze": _analyze, "compare": _compare, "plan": _plan, "simulate": _simulate, "graph": _graph, "diagrams": _diagrams, "list": _list}
 
 if __name__ == "__main__":
     sys.exit(main())

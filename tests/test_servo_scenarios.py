@@ -150,3 +150,12 @@ def test_the_judge_converges_on_the_law_error_and_stops_on_an_invalid_pose():
     assert invalid.message() == "pose_invalid: the pose estimate is invalid: 3 usable points, a pose needs at least 4"
     # neither: an acting law (condition inf here would be 'singular', after the pose check)
     assert _judge(np.full(6, 1e-2), 1.0).message().startswith("singular")
+
+
+def test_a_point_leaving_the_image_invalidates_the_estimated_pose():
+    """pbvs_out_of_view with on_feature_loss: continue: three points would keep IBVS going, but
+    a pose needs four, so PBVS stops (at 0.6 s, measured) with pose_invalid and the reason."""
+    result = _run("pbvs_out_of_view", **{"simulation.on_feature_loss": "continue"})
+    s = result.summary
+    assert s.verdict == "pose_invalid" and s.reason.endswith("3 usable points, a pose needs at least 4")
+    assert result.log.columns()["pose_valid"][-1] == 0.0 and np.isfinite(result.log.twist).all()
