@@ -6,8 +6,9 @@ field as the scenario gives it) and measures each run (:class:`LawFigures`):
 * the verdict and its reason;
 * the first time ``||s - s*|| < 1e-3`` (the image error, normalized, comparable across laws)
   and the first time the camera is within 1 mm and 1 mrad of the desired pose (the true pose);
-* the camera path length (the camera centre in W) against the straight-line distance from the
-  start to the desired camera centre;
+* the camera path length (the camera centre in the target frame O: the motion relative to the
+  target, which is what moves in an eye-to-hand cell) against the straight-line distance from
+  the start to the desired camera centre;
 * the largest depth of a target point reached (retreat) against the largest initial depth;
 * the smallest image margin in px of any point (distance to the nearest border of the true
   camera's image ``[-0.5, W - 0.5] x [-0.5, H - 0.5]``; negative: the point left the image)
@@ -71,7 +72,7 @@ class LawRun:
     figures: LawFigures
     t: np.ndarray
     pixels: np.ndarray  # (K, N, 2) true pixels
-    camera_centre: np.ndarray  # (K, 3) p_WC
+    camera_centre: np.ndarray  # (K, 3) p_OC, the camera centre in the target frame
     error_norm: np.ndarray  # (K,) ||s - s*||
 
 
@@ -81,7 +82,7 @@ class Comparison:
     runs: list[LawRun]
     desired_pixels: np.ndarray  # (N, 2) the true camera's pixels at the desired pose
     image_size: tuple[int, int]
-    goal_centre: np.ndarray  # (3,) p_WC*
+    goal_centre: np.ndarray  # (3,) p_OC*
 
     def to_json_dict(self) -> dict:
         return {"scenario": self.scenario.name, "source": str(self.scenario.source),
@@ -145,9 +146,9 @@ def measure(result, law: str) -> LawRun:
     translation_error = np.linalg.norm(pose_CO[:, 4:] - desired[4:], axis=1)
     rotation_error = _rotation_angles(pose_CO[:, :4], desired[:4])
     within = np.flatnonzero((translation_error < POSE_TOLERANCE[0]) & (rotation_error < POSE_TOLERANCE[1]))
-    centres = log.pose_WC[:, 4:]
+    centres = camera_centres_in_target(pose_CO)
     path = float(np.linalg.norm(np.diff(centres, axis=0), axis=1).sum())
-    straight = float(np.linalg.norm(np.asarray(loop.geometry.X_WC_desired.translation()) - centres[0]))
+    straight = float(np.linalg.norm(camera_centres_in_target(desired[None, :])[0] - centres[0]))
     figures = LawFigures(
         law=law, verdict=summary.verdict, reason=summary.reason, final_time=summary.final_time,
         time_error_below_1e_3=first_time_below(log.t, log.error_norm, ERROR_THRESHOLD, not sampled),
@@ -160,6 +161,14 @@ def measure(result, law: str) -> LawRun:
         peak_linear_speed=float(np.linalg.norm(log.twist[:, :3], axis=1).max()),
         peak_angular_speed=float(np.linalg.norm(log.twist[:, 3:], axis=1).max()))
     return LawRun(figures, log.t, pixels, centres, log.error_norm)
+
+
+def camera_centres_in_target(pose_CO: np.ndarray) -> np.ndarray:
+    """(K, 3) p_OC, the camera centre in the target frame O, from pose vectors of O in C: the
+    camera's path relative to the target (the same as in W for a static target, and what moves
+    when the camera is fixed and the arm carries the target)."""
+    R_CO = rotation_matrix_from_quaternion(pose_CO[:, :4])
+    return -np.einsum("kji,kj->ki", R_CO, pose_CO[:, 4:])
 
 
 def _rotation_angles(q, q_desired) -> np.ndarray:
@@ -187,8 +196,9 @@ def compare_laws(scenario: Scenario, laws=LAWS, progress=None) -> Comparison:
                      f"(wall {result.summary.wall_time:.2g} s)")
     loop = result.loop
     K = loop.intrinsics
+    desired = pose_vector_from_rigid_transform(loop.geometry.X_CO_desired)
     return Comparison(scenario, runs, K.normalized_to_pixel(_true_desired_features(loop)), (K.width, K.height),
-                      np.asarray(loop.geometry.X_WC_desired.translation()))
+                      camera_centres_in_target(desired[None, :])[0])
 
 
 def _true_desired_features(loop) -> np.ndarray:
@@ -268,7 +278,7 @@ def plot_comparison(comparison: Comparison, path: Path) -> Path:
     ax3.set_xlabel("x (m)")
     ax3.set_ylabel("y (m)")
     ax3.set_zlabel("z (m)")
-    ax3.set_title("camera paths (p_WC)", fontsize=10)
+    ax3.set_title("camera paths in the target frame (p_OC)", fontsize=10)
     ax3.legend(fontsize=8)
     ax = fig.add_subplot(grid[1, half:])
     for i, run in enumerate(runs):

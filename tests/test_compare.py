@@ -83,13 +83,27 @@ def test_parse_laws():
 
 
 def test_compare_on_an_arm_runs_every_law():
-    """puma_eye_in_hand (shortened): every law through the resolved-rate loop."""
+    """puma_eye_to_hand (shortened): every law through the resolved-rate loop; the camera is
+    fixed in W, so its path is measured relative to the target the arm carries."""
     from drake_vs.scenario import scenario_with
 
-    s = scenario_with(load_scenario("puma_eye_in_hand"), **{"simulation.duration": 1.0})
+    s = scenario_with(load_scenario("puma_eye_to_hand"), **{"simulation.duration": 1.0})
     comparison = compare_laws(s)
     assert [r.figures.law for r in comparison.runs] == ["ibvs", "pbvs", "hybrid", "partitioned"]
     for run in comparison.runs:
         f = run.figures
         assert f.verdict == "time_out" and f.min_image_margin_px > 0 and f.peak_linear_speed > 0
-        assert f.path_length >= f.straight_line_distance * 0 and f.path_length > 0
+        assert 0 < f.path_length and f.straight_line_distance > 0.05
+        assert np.ptp(run.camera_centre, axis=0).max() > 0.01
+
+
+def test_camera_centres_in_the_target_frame():
+    """p_OC = -R_CO^T p_CO, checked against the inverse of a RigidTransform."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from drake_vs.compare import camera_centres_in_target
+    from drake_vs.se3 import pose_vector_from_rigid_transform
+
+    X_CO = RigidTransform(RollPitchYaw(0.3, -0.2, 1.1), [0.1, -0.2, 0.9])
+    p_OC = camera_centres_in_target(pose_vector_from_rigid_transform(X_CO)[None, :])[0]
+    np.testing.assert_allclose(p_OC, X_CO.inverse().translation(), atol=1e-15)

@@ -14,6 +14,13 @@ with ``sigma_i = eig(L_hat^+ L*)``, stable iff every ``|mu_i| < 1``, i.e.
 ``lambda < 2 Re(sigma_i) / (T |sigma_i|^2)`` for all i; with ``L_hat = L*`` (sigma = 1) this
 is the textbook bound ``lambda T < 2``.  The actual Diagram's one-period map is measured by
 simulating one period from perturbed poses (central differences) and compared with it.
+
+Every law: the loop is the scenario's (``controller.law``).  The closed forms hold with the
+law's own ``(L*, L_hat)`` (:func:`~drake_vs.analysis.local.law_goal_matrices`): for pbvs and
+hybrid ``L_hat^+ L* = I``, so the six eigenvalues are -lambda (and ``1 - lambda T`` sampled),
+exactly with the true pose or an estimate from exact intrinsics.  The partitioned law has no
+such closed form: its eigenvalues are Drake's (continuous) and the simulated map's (sampled),
+and the report says so.
 """
 
 from __future__ import annotations
@@ -24,9 +31,9 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import Linearize
 
-from drake_vs.analysis.local import goal_interaction_matrices, sorted_eigenvalues
+from drake_vs.analysis.local import law_goal_matrices, sorted_eigenvalues
 from drake_vs.loops import Loop, build_free_camera_loop
-from drake_vs.scenario import Scenario, ibvs_parameters, scenario_with
+from drake_vs.scenario import Scenario, scenario_with, servo_parameters
 from drake_vs.se3 import (
     compose_pose_with_increment,
     pose_vector_from_rigid_transform,
@@ -64,7 +71,7 @@ class ContinuousLinearization:
             central differences.
         A_tangent_drake, A_tangent_finite_difference: the same restricted to the 6-D tangent
             (camera body coordinates ``[dp_C; dtheta_C]``).
-        A_closed_form: ``-lambda L_hat^+ L*``.
+        A_closed_form: ``-lambda L_hat^+ L*``, or None for a law without that form.
         eigenvalues: of ``A_tangent_drake`` (1/s), sorted by real part.
         eigenvalues_full: of ``A_drake`` (includes the quaternion-norm mode).
         quaternion_norm_eigenvalue: ``-2 * QUATERNION_NORM_GAIN``.
@@ -76,7 +83,7 @@ class ContinuousLinearization:
     A_finite_difference: np.ndarray
     A_tangent_drake: np.ndarray
     A_tangent_finite_difference: np.ndarray
-    A_closed_form: np.ndarray
+    A_closed_form: np.ndarray | None
     eigenvalues: np.ndarray
     eigenvalues_full: np.ndarray
     quaternion_norm_eigenvalue: float
@@ -89,6 +96,9 @@ class ContinuousLinearization:
 
     @property
     def drake_vs_closed_form(self) -> float:
+        """max |A_Drake - closed form| (NaN without a closed form)."""
+        if self.A_closed_form is None:
+            return float("nan")
         return float(np.abs(self.A_tangent_drake - self.A_closed_form).max())
 
 
@@ -116,6 +126,14 @@ def _equilibrium_context(loop: Loop):
     return context
 
 
+def loop_goal_matrices(scenario: Scenario, loop: Loop):
+    """``(L*, L_hat)`` of the scenario's law at the goal of ``loop`` (None: no closed form)."""
+    pose = loop.controller.pose
+    pose_star = pose.desired_pose_CO if pose is not None else pose_vector_from_rigid_transform(loop.geometry.X_CO_desired)
+    return law_goal_matrices(servo_parameters(scenario), loop.desired_features, loop.desired_depths, pose_star,
+                             loop.point_camera.p_OP)
+
+
 def linearize_continuous_loop(scenario: Scenario, step: float = 1e-6) -> ContinuousLinearization:
     """Linearize the continuous-law loop of ``scenario`` (a sampled scenario is analysed in
     its continuous limit, T -> 0) at the desired pose."""
@@ -130,10 +148,9 @@ def linearize_continuous_loop(scenario: Scenario, step: float = 1e-6) -> Continu
     E, P = tangent_maps(x0)
     A_tan = P @ A_drake @ E
     A_tan_fd = P @ A_fd @ E
-    params = ibvs_parameters(continuous)
-    L_star, L_hat = goal_interaction_matrices(loop.desired_features, loop.desired_depths, params.depth_mode,
-                                              params.constant_depth)
-    A_closed = -params.gain * np.linalg.pinv(L_hat) @ L_star
+    params = servo_parameters(continuous)
+    matrices = loop_goal_matrices(continuous, loop)
+    A_closed = None if matrices is None else -params.gain * np.linalg.pinv(matrices[1]) @ matrices[0]
     eig = sorted_eigenvalues(np.linalg.eigvals(A_tan))
     stable = bool(np.all(eig.real < 0))
     return ContinuousLinearization(
@@ -152,10 +169,11 @@ class SampledLinearization:
     Attributes:
         period: T (s); gain: lambda (1/s).
         map_simulated: 6 x 6 Jacobian of the Diagram's one-period map (central differences).
-        map_closed_form: ``I - lambda T L_hat^+ L*``.
-        eigenvalues: of the closed-form map; spectral_radius: max |mu|.
+        map_closed_form: ``I - lambda T L_hat^+ L*`` (None for a law without that form).
+        eigenvalues: of the closed-form map (else of the simulated one); spectral_radius: max |mu|.
         stable: spectral radius < 1.
-        gain_bound: largest lambda keeping every |mu| < 1 (this scenario's L_hat, L*).
+        gain_bound: largest lambda keeping every |mu| < 1 (this scenario's L_hat, L*; None
+            without a closed form).
         textbook_gain_bound: ``2 / T`` (L_hat = L*).
         contraction_time_constant: ``-T / ln(spectral radius)`` (s).
     """
@@ -163,16 +181,19 @@ class SampledLinearization:
     period: float
     gain: float
     map_simulated: np.ndarray
-    map_closed_form: np.ndarray
+    map_closed_form: np.ndarray | None
     eigenvalues: np.ndarray
     spectral_radius: float
     stable: bool
-    gain_bound: float
+    gain_bound: float | None
     textbook_gain_bound: float
     contraction_time_constant: float
 
     @property
     def simulated_vs_closed_form(self) -> float:
+        """max |simulated - closed-form map| (NaN without a closed form)."""
+        if self.map_closed_form is None:
+            return float("nan")
         return float(np.abs(self.map_simulated - self.map_closed_form).max())
 
 
@@ -220,18 +241,24 @@ def sampled_gain_bound(sigma: np.ndarray, period: float) -> float:
 def linearize_sampled_loop(scenario: Scenario) -> SampledLinearization:
     if not scenario.controller.period > 0:
         raise ValueError(f"{scenario.source}: controller.period: the sampled analysis needs a period > 0")
-    params = ibvs_parameters(scenario)
+    params = servo_parameters(scenario)
     loop = build_free_camera_loop(scenario)
-    L_star, L_hat = goal_interaction_matrices(loop.desired_features, loop.desired_depths, params.depth_mode,
-                                              params.constant_depth)
+    matrices = loop_goal_matrices(scenario, loop)
     T = params.period
-    sigma = np.linalg.eigvals(np.linalg.pinv(L_hat) @ L_star)
-    M = np.eye(6) - params.gain * T * np.linalg.pinv(L_hat) @ L_star
-    mu = sorted_eigenvalues(np.linalg.eigvals(M))
+    simulated = one_period_map(scenario)
+    if matrices is None:
+        M, bound = None, None
+        mu = sorted_eigenvalues(np.linalg.eigvals(simulated))
+    else:
+        L_star, L_hat = matrices
+        sigma = np.linalg.eigvals(np.linalg.pinv(L_hat) @ L_star)
+        M = np.eye(6) - params.gain * T * np.linalg.pinv(L_hat) @ L_star
+        mu = sorted_eigenvalues(np.linalg.eigvals(M))
+        bound = sampled_gain_bound(sigma, T)
     radius = float(np.abs(mu).max())
     return SampledLinearization(
-        period=T, gain=params.gain, map_simulated=one_period_map(scenario), map_closed_form=M,
+        period=T, gain=params.gain, map_simulated=simulated, map_closed_form=M,
         eigenvalues=mu, spectral_radius=radius, stable=radius < 1.0,
-        gain_bound=sampled_gain_bound(sigma, T), textbook_gain_bound=2.0 / T,
+        gain_bound=bound, textbook_gain_bound=2.0 / T,
         contraction_time_constant=float(-T / np.log(radius)) if 0 < radius < 1 else float("inf"),
     )

@@ -13,6 +13,12 @@ With ``e = s - s*`` and the law ``v = -lambda L_hat^+ e``, the closed loop is
 
 All matrices are evaluated at the desired features s* and depths Z*, where the current,
 desired and mean modes coincide; the constant-depth mode uses its assumed depth.
+
+Every law of the form ``v = -lambda L_hat^+ e`` on its own feature set (ibvs; pbvs and hybrid,
+whose closed forms are that law with an invertible L) has the same conditions with its L
+(:func:`law_goal_matrices`): for pbvs and hybrid ``L_hat^+ L* = I`` at the goal, so the six
+rates are -lambda.  The partitioned law is not of that form (w_z and v_z have laws of their
+own), so it has no such conditions; :data:`NOT_ANALYSED` says why.
 """
 
 from __future__ import annotations
@@ -74,10 +80,41 @@ def goal_interaction_matrices(s_star, Z_star, depth_mode: DepthMode | str,
     return L_star, L_hat
 
 
+#: Why a law has no local conditions of the ``-lambda L_hat^+ e`` form.
+NOT_ANALYSED = {
+    "partitioned": "the partitioned law is not v = -lambda L_hat^+ e on one feature set (w_z follows the segment "
+                   "angle, v_z the polygon area, the other four the points minus the z contribution), so "
+                   "eig(L_hat^+ L*) does not describe it; its local behaviour is the linearization's eigenvalues",
+}
+
+
+def law_goal_matrices(parameters, s_star, Z_star, pose_CO_star, p_OP) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(L*, L_hat)`` of a law's feature set at the goal (``parameters`` a ServoParameters;
+    s* 2N, Z* N, X_C*O a pose vector, p_OP N x 3), or None for a law not of the
+    ``-lambda L_hat^+ e`` form (:data:`NOT_ANALYSED`)."""
+    from drake_vs.features import Goal, Law, Measurement, estimated_interaction, feature_set_for
+
+    if parameters.law is Law.IBVS:
+        return goal_interaction_matrices(s_star, Z_star, parameters.depth_mode, parameters.constant_depth)
+    if parameters.law.value in NOT_ANALYSED:
+        return None
+    s_star, Z_star = np.asarray(s_star, dtype=float), np.asarray(Z_star, dtype=float)
+    pose = np.asarray(pose_CO_star, dtype=float)
+    m, g = Measurement(s_star, Z_star, None, pose, True), Goal(s_star, Z_star, pose)
+    fs = feature_set_for(parameters, m, g, p_OP)
+    s, desired = fs.value(m, g), fs.desired(g)
+    depth, desired_depth = fs.depth(m, g), fs.desired_depth(m, g)
+    L_star = fs.interaction(s, depth)
+    L_hat = estimated_interaction(fs, s, depth, desired, desired_depth, parameters.depth_mode, parameters.constant_depth)
+    return np.asarray(L_star, dtype=float), np.asarray(L_hat, dtype=float)
+
+
 def local_conditions(s_star, Z_star, gain: float, depth_mode: DepthMode | str,
-                     constant_depth: float | None = None) -> LocalConditions:
-    """The local conditions at s* (2N, normalized) and Z* (N, m)."""
-    L_star, L_hat = goal_interaction_matrices(s_star, Z_star, depth_mode, constant_depth)
+                     constant_depth: float | None = None, matrices=None) -> LocalConditions:
+    """The local conditions at s* (2N, normalized) and Z* (N, m); ``matrices`` ``(L*, L_hat)``
+    of another law's feature set (:func:`law_goal_matrices`) replace the points' ones."""
+    L_star, L_hat = matrices if matrices is not None else goal_interaction_matrices(s_star, Z_star, depth_mode,
+                                                                                    constant_depth)
     true = analyze_interaction_matrix(L_star)
     est = analyze_interaction_matrix(L_hat)
     L_hat_pinv = np.linalg.pinv(L_hat)

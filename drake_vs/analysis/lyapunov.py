@@ -43,14 +43,16 @@ class LyapunovCheck:
     kind: str
 
 
-def lyapunov_along_run(log: RunLog, sampled: bool) -> LyapunovCheck:
-    e = log.error
+def lyapunov_along_run(log: RunLog, sampled: bool, error: np.ndarray | None = None) -> LyapunovCheck:
+    """V of the image error ``s - s*``, or of ``error`` (K x m: another law's error e, whose
+    continuous rate is then the difference quotient of V between logged rows)."""
+    e = log.error if error is None else error
     V = 0.5 * np.einsum("ki,ki->k", e, e)
-    if sampled:
-        rate = np.diff(V)
+    if sampled or error is not None:
+        rate = np.diff(V) if sampled else np.diff(V) / np.diff(log.t)
         times = log.t[:-1]
         scale = V[:-1]
-        kind = "one-step change V(k+1) - V(k)"
+        kind = "one-step change V(k+1) - V(k)" if sampled else "dV/dt (difference quotient between logged rows)"
     else:
         L = _batched_interaction(log.features, log.depths, log.num_points)  # (K, 2N, 6)
         rate = np.einsum("ki,kij,kj->k", e, L, log.twist)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -13,12 +13,13 @@ from drake_vs.analysis.linearization import (
     SampledLinearization,
     linearize_continuous_loop,
     linearize_sampled_loop,
+    loop_goal_matrices,
 )
-from drake_vs.analysis.local import LocalConditions, local_conditions
+from drake_vs.analysis.local import NOT_ANALYSED, LocalConditions, local_conditions
 from drake_vs.analysis.lyapunov import LyapunovCheck, lyapunov_along_run
 from drake_vs.analysis.region import SweepResult, SweepSpec, plot_region, run_sweep
 from drake_vs.loops import build_loop
-from drake_vs.scenario import Scenario, ibvs_parameters
+from drake_vs.scenario import Scenario, servo_parameters
 from drake_vs.simulation import SimulationResult, simulate
 from drake_vs.strict_json import write_json
 
@@ -29,22 +30,31 @@ class StabilityReport:
     ``sampled`` (sampled law) and ``region``; arm scenarios fill ``arm``."""
 
     scenario: Scenario
-    local: LocalConditions
+    local: LocalConditions | None
     continuous: ContinuousLinearization | None
     sampled: SampledLinearization | None
     run: SimulationResult
     lyapunov: LyapunovCheck
     region: SweepResult | None
     arm: object | None = None
+    #: What was not analysed for this law, or analysed differently, and why.
+    notes: list = field(default_factory=list)
+
+    @property
+    def law(self) -> str:
+        return self.scenario.controller.law
 
     def to_json_dict(self) -> dict:
         out: dict = {
             "scenario": self.scenario.name,
-            "depth_mode": self.local.depth_mode,
+            "law": self.law,
+            "depth_mode": self.scenario.controller.depth,
             "gain": self.scenario.controller.gain,
             "period": self.scenario.controller.period,
-            "local": _local_json(self.local),
+            "local": _local_json(self.local) if self.local is not None else {
+                "analysed": False, "reason": NOT_ANALYSED.get(self.law, "")},
             "lyapunov": _lyapunov_json(self.lyapunov, self.run.summary),
+            "notes": list(self.notes),
         }
         if self.continuous is not None:
             out["continuous_linearization"] = _continuous_json(self.continuous)
@@ -57,14 +67,20 @@ class StabilityReport:
         return out
 
     def markdown(self) -> str:
+        c = self.scenario.controller
         lines = [
             f"# Stability of `{self.scenario.name}`",
             "",
-            f"IBVS, depth mode `{self.local.depth_mode}`, gain lambda = {self.scenario.controller.gain:g} 1/s, "
-            f"period T = {self.scenario.controller.period:g} s.",
+            f"Law `{c.law}`" + (f" ({'true' if c.true_pose else 'estimated'} pose)" if c.uses_pose else "")
+            + f", depth mode `{c.depth}`, gain lambda = {c.gain:g} 1/s, period T = {c.period:g} s.",
             "",
         ]
-        lines += _local_markdown(self.local)
+        if self.notes:
+            lines += [f"- Note: {note}" for note in self.notes] + [""]
+        if self.local is not None:
+            lines += _local_markdown(self.local)
+        else:
+            lines += ["## Local conditions at the goal", "", f"- Not analysed: {NOT_ANALYSED.get(c.law, '')}.", ""]
         if self.continuous is not None:
             lines += _continuous_markdown(self.continuous)
         if self.arm is not None:
@@ -140,7 +156,8 @@ def _continuous_json(c: ContinuousLinearization) -> dict:
         "slowest_time_constant_s": c.slowest_time_constant,
         "max_abs_drake_minus_finite_difference": c.drake_vs_finite_difference,
         "max_abs_drake_minus_closed_form": c.drake_vs_closed_form,
-        "closed_form": "-lambda L_hat^+ L* in camera body coordinates [dp_C; dtheta_C]",
+        "closed_form": ("-lambda L_hat^+ L* in camera body coordinates [dp_C; dtheta_C]" if c.A_closed_form is not None
+                        else None),
     }
 
 
@@ -152,7 +169,8 @@ def _continuous_markdown(c: ContinuousLinearization) -> list[str]:
         f"- Eigenvalues (1/s): {_fmt(c.eigenvalues)}; {'stable' if c.stable else 'NOT stable'}; slowest time "
         f"constant {c.slowest_time_constant:.3g} s.",
         f"- Drake `Linearize` (AutoDiff) vs finite differences: max |difference| {c.drake_vs_finite_difference:.2e}; "
-        f"vs the closed form -lambda L_hat^+ L*: {c.drake_vs_closed_form:.2e}.",
+        + (f"vs the closed form -lambda L_hat^+ L*: {c.drake_vs_closed_form:.2e}." if c.A_closed_form is not None
+           else "no closed form for this law (not v = -lambda L_hat^+ e)."),
         f"- The 7-state Diagram also has the quaternion-norm mode at {c.quaternion_norm_eigenvalue:g} 1/s "
         "(the FreeCamera's renormalization, not a property of the loop).",
     ]
@@ -200,10 +218,10 @@ def _sampled_json(s: SampledLinearization) -> dict:
         "spectral_radius": s.spectral_radius,
         "gain_bound": s.gain_bound,
         "textbook_gain_bound": s.textbook_gain_bound,
-        "gain_margin": s.gain_bound / s.gain,
+        "gain_margin": None if s.gain_bound is None else s.gain_bound / s.gain,
         "contraction_time_constant_s": s.contraction_time_constant,
         "max_abs_simulated_minus_closed_form": s.simulated_vs_closed_form,
-        "closed_form": "I - lambda T L_hat^+ L*",
+        "closed_form": "I - lambda T L_hat^+ L*" if s.map_closed_form is not None else None,
     }
 
 
@@ -214,10 +232,13 @@ def _sampled_markdown(s: SampledLinearization) -> list[str]:
         "",
         f"- One-period map eigenvalues: {_fmt(s.eigenvalues)}; spectral radius {s.spectral_radius:.6f} "
         f"({'stable' if s.stable else 'NOT stable'}); contraction time constant {s.contraction_time_constant:.3g} s.",
-        f"- Largest stable gain {s.gain_bound:.4g} 1/s (margin x{s.gain_bound / s.gain:.3g}); textbook "
-        f"bound lambda T < 2 gives {s.textbook_gain_bound:.4g} 1/s.",
-        f"- Simulated one-period map vs closed form I - lambda T L_hat^+ L*: max |difference| "
-        f"{s.simulated_vs_closed_form:.2e}.",
+        (f"- Largest stable gain {s.gain_bound:.4g} 1/s (margin x{s.gain_bound / s.gain:.3g}); textbook "
+         f"bound lambda T < 2 gives {s.textbook_gain_bound:.4g} 1/s." if s.gain_bound is not None else
+         f"- Eigenvalues of the simulated one-period map (no closed form for this law); textbook bound "
+         f"lambda T < 2 gives {s.textbook_gain_bound:.4g} 1/s."),
+        (f"- Simulated one-period map vs closed form I - lambda T L_hat^+ L*: max |difference| "
+         f"{s.simulated_vs_closed_form:.2e}." if s.map_closed_form is not None else
+         "- No closed form I - lambda T L_hat^+ L* for this law."),
     ]
 
 
@@ -234,23 +255,42 @@ def _region_markdown(rg: SweepResult) -> list[str]:
 def analyze(scenario: Scenario, sweep: SweepSpec | None = SweepSpec(), processes: int | None = None,
             progress=None) -> StabilityReport:
     """The stability report of a scenario (a sweep only for kinematic scenarios)."""
-    params = ibvs_parameters(scenario)
-    if scenario.robot is not None:
-        loop = build_loop(scenario)
-        local = local_conditions(loop.desired_features, loop.desired_depths, params.gain, params.depth_mode,
-                                 params.constant_depth)
-        run = simulate(scenario, loop=loop)
-        return StabilityReport(scenario, local, None, None, run, lyapunov_along_run(run.log, True), None,
-                               arm=linearize_arm_loop(scenario))
+    params = servo_parameters(scenario)
+    law = scenario.controller.law
+    notes = []
     loop = build_loop(scenario)
-    local = local_conditions(loop.desired_features, loop.desired_depths, params.gain, params.depth_mode,
-                             params.constant_depth)
+    matrices = loop_goal_matrices(scenario, loop)
+    local = None if matrices is None else local_conditions(
+        loop.desired_features, loop.desired_depths, params.gain, params.depth_mode, params.constant_depth, matrices)
+    if law != "ibvs":
+        notes.append(f"law {law}: the local conditions and closed forms use its own feature set's L; V is "
+                     "||e||^2 / 2 of the law's error e")
+        if scenario.controller.uses_pose and not scenario.controller.true_pose:
+            notes.append("estimated pose: the closed forms assume the estimate is exact (true intrinsics); with a "
+                         "calibration error the linearization departs from them by what the error does")
+    if scenario.robot is not None:
+        run = simulate(scenario, loop=loop)
+        return StabilityReport(scenario, local, None, None, run, _lyapunov(run, True), None,
+                               arm=linearize_arm_loop(scenario), notes=notes)
     continuous = linearize_continuous_loop(scenario)
     sampled = linearize_sampled_loop(scenario) if params.sampled else None
     run = simulate(scenario)
-    lyapunov = lyapunov_along_run(run.log, params.sampled)
+    lyapunov = _lyapunov(run, params.sampled)
+    if sweep is not None and law != "ibvs" and tuple(sweep.depth_modes) != (scenario.controller.depth,):
+        notes.append(f"region sweep: depth modes are IBVS's choice; law {law} is swept with the scenario's depth mode "
+                     f"'{scenario.controller.depth}' only")
+        sweep = replace(sweep, depth_modes=(scenario.controller.depth,))
     region = run_sweep(scenario, sweep, processes=processes, progress=progress) if sweep is not None else None
-    return StabilityReport(scenario, local, continuous, sampled, run, lyapunov, region)
+    return StabilityReport(scenario, local, continuous, sampled, run, lyapunov, region, notes=notes)
+
+
+def _lyapunov(run: SimulationResult, sampled: bool) -> LyapunovCheck:
+    """V along the run: of the image error (ibvs) or of the law's own error."""
+    columns = run.log.extra_columns
+    names = [k for k in columns if k.startswith("law_e")]
+    if not names:
+        return lyapunov_along_run(run.log, sampled)
+    return lyapunov_along_run(run.log, sampled, np.column_stack([columns[k] for k in names]))
 
 
 def write_report(report: StabilityReport, out: Path) -> list[Path]:
