@@ -13,7 +13,10 @@ processes on a shared machine inflate the figures less than wall time would):
 3. the pose estimator per estimate, cold (linear start + Gauss-Newton) and warm-started from
    the previous frame's pose (the tracker case: the camera moved 1 mm and 0.5 deg), for the
    square (4 coplanar), the puma object (5 coplanar) and non-coplanar 4-, 5- and 6-point
-   targets.
+   targets;
+4. one sample of the shipped loop as a scenario builds it (``build_loop`` of tutorial4pts with
+   ``controller.law`` set, RunJudge and loggers included, the early stop disabled), per law and
+   pose source (``estimated``: a PoseEstimator, cold start every sample), against law ibvs.
 """
 
 from __future__ import annotations
@@ -159,15 +162,50 @@ def pose_estimates(repeat: int) -> dict:
     return _best(functions, 300, repeat)
 
 
+SCENARIO_LAWS = {
+    "ibvs": {},
+    "pbvs, true pose": {"controller.law": "pbvs", "controller.pose_source": "true"},
+    "pbvs, estimated": {"controller.law": "pbvs"},
+    "pbvs target_in_camera, true": {"controller.law": "pbvs", "controller.pose_source": "true",
+                                    "controller.pbvs_translation": "target_in_camera"},
+    "hybrid, true pose": {"controller.law": "hybrid", "controller.pose_source": "true"},
+    "hybrid, estimated": {"controller.law": "hybrid"},
+    "partitioned": {"controller.law": "partitioned"},
+}
+
+
+def scenario_loops(repeat: int, duration: float = 20.0) -> dict:
+    """Per sample (s) of tutorial4pts's loop with each law (best of ``repeat`` runs)."""
+    from drake_vs.loops import build_loop
+    from drake_vs.scenario import load_scenario, scenario_with
+    from drake_vs.simulation import make_simulator
+
+    base = scenario_with(load_scenario("tutorial4pts"), **{"simulation.stop_tolerance": 0.0})
+    samples = round(duration / base.controller.period) + 1
+    loops = {name: build_loop(scenario_with(base, **changes)) for name, changes in SCENARIO_LAWS.items()}
+    best = {name: np.inf for name in SCENARIO_LAWS}
+    for _ in range(repeat):
+        for name, loop in loops.items():
+            simulator = make_simulator(loop)
+            judge = loop.judge
+            judge.set_depth_limit(judge.GetMyMutableContextFromRoot(simulator.get_mutable_context()), 1e9)
+            simulator.Initialize()
+            start = time.process_time()
+            simulator.AdvanceTo(duration)
+            best[name] = min(best[name], (time.process_time() - start) / samples)
+    return best
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--json", help="also write the figures (microseconds) to this file")
-    parser.add_argument("--only", choices=["laws", "loops", "poses"], help="run one table only")
+    parser.add_argument("--only", choices=["laws", "loops", "poses", "scenarios"], help="run one table only")
     args = parser.parse_args()
     pin_to_one_core()
     run = lambda table, f: f(args.repeat) if args.only in (None, table) else {}
     numerics, loops, poses = run("laws", law_numerics), run("loops", loop_samples), run("poses", pose_estimates)
+    scenarios = run("scenarios", scenario_loops)
     if numerics:
         print("Law numerics per sample (servo_law, 4 points):")
         for name, t in numerics.items():
@@ -180,11 +218,16 @@ def main() -> None:
         print("Pose estimate (estimate_pose), and the ibvs law's numerics in the same run for scale:")
         for name, t in poses.items():
             print(f"  {name:36s} {1e6 * t:7.1f} us")
+    if scenarios:
+        print("tutorial4pts loop as built from the scenario (build_loop: judge and loggers), per 0.04 s sample:")
+        for name, t in scenarios.items():
+            print(f"  {name:30s} {1e6 * t:7.1f} us   {t / scenarios['ibvs']:5.2f} x ibvs")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"law_numerics_us": {k: 1e6 * v for k, v in numerics.items()},
                        "loop_sample_us": {k: 1e6 * v for k, v in loops.items()},
-                       "pose_estimate_us": {k: 1e6 * v for k, v in poses.items()}}, f, indent=2)
+                       "pose_estimate_us": {k: 1e6 * v for k, v in poses.items()},
+                       "scenario_loop_sample_us": {k: 1e6 * v for k, v in scenarios.items()}}, f, indent=2)
 
 
 if __name__ == "__main__":
