@@ -51,7 +51,7 @@ def test_partitioned_is_linearized_and_the_report_says_what_it_cannot_analyse(tm
     data = json.loads((tmp_path / "stability.json").read_text())
     assert data["law"] == "partitioned" and data["local"]["analysed"] is False
     assert "not v = -lambda L_hat^+ e" in data["local"]["reason"]
-    assert "Not analysed" in (tmp_path / "stability.md").read_text()
+    assert "Not analysed" in (tmp_path / "stability.md").read_text() and "local conditions at the goal" in (tmp_path / "stability.md").read_text()
     assert all(p.exists() for p in written)
 
 

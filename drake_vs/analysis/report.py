@@ -37,7 +37,9 @@ class StabilityReport:
     lyapunov: LyapunovCheck
     region: SweepResult | None
     arm: object | None = None
-    #: What was not analysed for this law, or analysed differently, and why.
+    #: What could not be analysed, and why: section name -> reason (also in the report).
+    skipped: dict[str, str] = field(default_factory=dict)
+    #: How this law was analysed where it differs from IBVS's analysis.
     notes: list = field(default_factory=list)
 
     @property
@@ -52,7 +54,7 @@ class StabilityReport:
             "gain": self.scenario.controller.gain,
             "period": self.scenario.controller.period,
             "local": _local_json(self.local) if self.local is not None else {
-                "analysed": False, "reason": NOT_ANALYSED.get(self.law, "")},
+                "analysed": False, "reason": self.skipped.get("local", "")},
             "lyapunov": _lyapunov_json(self.lyapunov, self.run.summary),
             "notes": list(self.notes),
         }
@@ -64,6 +66,7 @@ class StabilityReport:
             out["sampled_linearization"] = _sampled_json(self.sampled)
         if self.region is not None:
             out["region_of_attraction"] = self.region.to_json_dict()
+        out["not_analysed"] = dict(self.skipped)
         return out
 
     def markdown(self) -> str:
@@ -79,8 +82,9 @@ class StabilityReport:
             lines += [f"- Note: {note}" for note in self.notes] + [""]
         if self.local is not None:
             lines += _local_markdown(self.local)
-        else:
-            lines += ["## Local conditions at the goal", "", f"- Not analysed: {NOT_ANALYSED.get(c.law, '')}.", ""]
+        if self.skipped:
+            lines += ["", "## Not analysed", ""]
+            lines += [f"- {_SECTION_TITLES.get(name, name)}: {reason}" for name, reason in self.skipped.items()]
         if self.continuous is not None:
             lines += _continuous_markdown(self.continuous)
         if self.arm is not None:
@@ -252,16 +256,54 @@ def _region_markdown(rg: SweepResult) -> list[str]:
     return lines
 
 
+_SECTION_TITLES = {
+    "local": "local conditions at the goal",
+    "continuous_linearization": "continuous closed loop linearized at the goal",
+    "sampled_linearization": "sampled loop's one-period map",
+    "arm_linearization": "arm loop linearized at the goal",
+    "region_of_attraction": "region of attraction",
+}
+
+#: Failures of one analysis step that the report states instead of raising: a linearization that
+#: Drake cannot take, a singular matrix, an equilibrium that is not one.
+_ANALYSIS_FAILURES = (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError)
+
+
+def _attempt(skipped: dict[str, str], section: str, compute):
+    """``compute()``, or None with the reason recorded in ``skipped[section]``."""
+    try:
+        return compute()
+    except _ANALYSIS_FAILURES as error:
+        skipped[section] = f"not computed: {type(error).__name__}: {error}"
+        return None
+
+
+def _rank_deficient_reason(local: LocalConditions) -> str | None:
+    if local.rank >= 6:
+        return None
+    return (f"skipped: L* has rank {local.rank} < 6 at the goal (condition number {local.condition_number:.3g}), "
+            "so the goal is not an isolated equilibrium of the closed loop (the pose is not observable from "
+            "these features: collinear or coincident points?) and a linearization there says nothing")
+
+
 def analyze(scenario: Scenario, sweep: SweepSpec | None = SweepSpec(), processes: int | None = None,
             progress=None) -> StabilityReport:
-    """The stability report of a scenario (a sweep only for kinematic scenarios)."""
+    """The stability report of a scenario (a sweep only for kinematic scenarios).  What cannot be
+    analysed (a rank-deficient goal, a linearization that fails) is named in ``skipped`` with the
+    reason, and the rest of the report is still computed."""
     params = servo_parameters(scenario)
     law = scenario.controller.law
-    notes = []
+    skipped: dict[str, str] = {}
+    notes: list[str] = []
     loop = build_loop(scenario)
     matrices = loop_goal_matrices(scenario, loop)
-    local = None if matrices is None else local_conditions(
-        loop.desired_features, loop.desired_depths, params.gain, params.depth_mode, params.constant_depth, matrices)
+    local = deficient = None
+    if matrices is None:
+        skipped["local"] = NOT_ANALYSED.get(law, f"law {law} has no local conditions of the -lambda L_hat^+ e form")
+    else:
+        local = local_conditions(loop.desired_features, loop.desired_depths, params.gain, params.depth_mode,
+                                 params.constant_depth, matrices)
+        deficient = _rank_deficient_reason(local)
     if law != "ibvs":
         notes.append(f"law {law}: the local conditions and closed forms use its own feature set's L; V is "
                      "||e||^2 / 2 of the law's error e")
@@ -270,18 +312,33 @@ def analyze(scenario: Scenario, sweep: SweepSpec | None = SweepSpec(), processes
                          "calibration error the linearization departs from them by what the error does")
     if scenario.robot is not None:
         run = simulate(scenario, loop=loop)
+        arm = None
+        if deficient:
+            skipped["arm_linearization"] = deficient
+        else:
+            arm = _attempt(skipped, "arm_linearization", lambda: linearize_arm_loop(scenario))
         return StabilityReport(scenario, local, None, None, run, _lyapunov(run, True), None,
-                               arm=linearize_arm_loop(scenario), notes=notes)
-    continuous = linearize_continuous_loop(scenario)
-    sampled = linearize_sampled_loop(scenario) if params.sampled else None
+                               arm=arm, skipped=skipped, notes=notes)
+    continuous = sampled = None
+    if deficient:
+        skipped["continuous_linearization"] = deficient
+        if params.sampled:
+            skipped["sampled_linearization"] = deficient
+    else:
+        continuous = _attempt(skipped, "continuous_linearization", lambda: linearize_continuous_loop(scenario))
+        if params.sampled:
+            sampled = _attempt(skipped, "sampled_linearization", lambda: linearize_sampled_loop(scenario))
     run = simulate(scenario)
     lyapunov = _lyapunov(run, params.sampled)
-    if sweep is not None and law != "ibvs" and tuple(sweep.depth_modes) != (scenario.controller.depth,):
-        notes.append(f"region sweep: depth modes are IBVS's choice; law {law} is swept with the scenario's depth mode "
-                     f"'{scenario.controller.depth}' only")
-        sweep = replace(sweep, depth_modes=(scenario.controller.depth,))
-    region = run_sweep(scenario, sweep, processes=processes, progress=progress) if sweep is not None else None
-    return StabilityReport(scenario, local, continuous, sampled, run, lyapunov, region, notes=notes)
+    region = None
+    if sweep is not None:
+        if law != "ibvs" and tuple(sweep.depth_modes) != (scenario.controller.depth,):
+            notes.append(f"region sweep: depth modes are IBVS's choice; law {law} is swept with the scenario's "
+                         f"depth mode '{scenario.controller.depth}' only")
+            sweep = replace(sweep, depth_modes=(scenario.controller.depth,))
+        region = _attempt(skipped, "region_of_attraction",
+                          lambda: run_sweep(scenario, sweep, processes=processes, progress=progress))
+    return StabilityReport(scenario, local, continuous, sampled, run, lyapunov, region, skipped=skipped, notes=notes)
 
 
 def _lyapunov(run: SimulationResult, sampled: bool) -> LyapunovCheck:
@@ -299,16 +356,17 @@ def write_report(report: StabilityReport, out: Path) -> list[Path]:
     write_json(out / "stability.json", report.to_json_dict())
     (out / "stability.md").write_text(report.markdown())
     written = [out / "stability.json", out / "stability.md"]
-    _plot_eigenvalues(report, out / "eigenvalues.png")
+    if _plot_eigenvalues(report, out / "eigenvalues.png"):
+        written.append(out / "eigenvalues.png")
     _plot_lyapunov(report, out / "lyapunov.png")
-    written += [out / "eigenvalues.png", out / "lyapunov.png"]
+    written.append(out / "lyapunov.png")
     if report.region is not None:
         plot_region(report.region, out / "region.png", title=f"{report.scenario.name}: region of attraction")
         written.append(out / "region.png")
     return written
 
 
-def _plot_eigenvalues(report: StabilityReport, path: Path) -> None:
+def _plot_eigenvalues(report: StabilityReport, path: Path) -> bool:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -319,6 +377,8 @@ def _plot_eigenvalues(report: StabilityReport, path: Path) -> None:
     discrete = report.sampled.eigenvalues if report.sampled is not None else (
         report.arm.eigenvalues if report.arm is not None and report.arm.kind == "one_frame_map" else None)
     panels = [p for p in (continuous, discrete) if p is not None]
+    if not panels:  # nothing linearized (see the report's "Not analysed")
+        return False
     fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4.5), squeeze=False)
     column = 0
     if continuous is not None:
@@ -342,6 +402,7 @@ def _plot_eigenvalues(report: StabilityReport, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+    return True
 
 
 def _plot_lyapunov(report: StabilityReport, path: Path) -> None:
