@@ -93,6 +93,11 @@ def run_log(loop: Loop, root_context) -> RunLog:
         for i in range(xi.shape[1] // 2):
             extra[f"xi_x{i}"], extra[f"xi_y{i}"] = xi[:, 2 * i], xi[:, 2 * i + 1]
             extra[f"xi_u{i}"], extra[f"xi_v{i}"] = xi_pixels[:, 2 * i], xi_pixels[:, 2 * i + 1]
+    if "law_error" in signals:
+        extra.update({f"law_e{i}": e for i, e in enumerate(signals["law_error"].T)})
+    if "pose_valid" in signals:
+        extra["pose_valid"] = signals["pose_valid"][:, 0]
+        extra["pose_rms"] = signals["pose_rms"][:, 0]
     if "joint_velocity_command" in signals:
         extra.update({f"qdot_cmd{j}": qd for j, qd in enumerate(signals["joint_velocity_command"].T)})
     return RunLog(t=t, features=features, desired_features=loop.desired_features, twist=signals["twist"],

@@ -7,7 +7,9 @@ Resolved-rate control (``robot.control: resolved_rate``)::
     (q0 + DiscreteTimeIntegrator) ─► desired_state [q_d; qdot_d] ─► pd_acceleration ─► inverse_dynamics
     ─generalized_force─► [torque_hold] ─► torque_saturation ─actuation─► plant
 
-The IBVS law is evaluated (continuous, no state) when the differential IK samples it, every
+The law (``controller.law``: ``ibvs_controller``, or a ``servo_controller`` with, for pbvs and
+hybrid, a ``pose_estimator`` on the measured pixels or the true ``relative_pose``) is evaluated
+(continuous, no state) when the differential IK samples it, every
 frame period T: the twist of frame k is computed from frame k and applied from t_k, without
 delay.  With a rendered camera, ``rgbd_sensor ─► feature_extractor`` replaces the ideal
 measurement (the point camera stays, for the record) and the IK samples ``latency`` after each
@@ -50,12 +52,13 @@ from drake_vs.loops.arm_parts import (
 )
 from drake_vs.loops.parts import (
     add_goal,
-    add_ibvs_controller,
     add_judge,
+    add_law,
     add_loggers,
     add_point_camera,
     desired_measurement,
     ideal_measurement,
+    law_rows,
 )
 from drake_vs.loops.protocol import (
     ControllerPorts,
@@ -74,8 +77,8 @@ from drake_vs.scenario import (
     ScenarioError,
     believed_intrinsics,
     checked_transform,
-    ibvs_parameters,
     make_intrinsics,
+    servo_parameters,
     target_points,
     tracks,
 )
@@ -117,10 +120,12 @@ class ArmControl:
 
 def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, q0: np.ndarray, arm_plant,
                     measurement: Measurement, goal: Goal, delay: float, continuous_torque_law: bool,
-                    tracking: TrackingParts | None = None) -> ArmControl:
+                    geometry: Geometry, intrinsics, believed, tracking: TrackingParts | None = None) -> ArmControl:
     """Resolved rate (the law's twist through differential IK and joint computed torque) or
-    visual computed torque, per ``robot.control``; ``tracking``: the tracking law on the plan's
-    feed-forward and gain (resolved rate only)."""
+    visual computed torque, per ``robot.control``.  The law (``controller.law``) is evaluated
+    when the IK samples it: continuous (period 0), without the exact-hold discretization (the
+    IK holds joint rates, not the camera twist).  ``tracking``: the tracking law on the plan's
+    feed-forward and gain (resolved rate, law ibvs only)."""
     robot, T = scenario.robot, scenario.controller.period
     if tracking is not None and not robot.resolved_rate:
         scenario.where("robot.control").fail("tracking a plan (planning.track) needs robot.control: resolved_rate "
@@ -133,8 +138,9 @@ def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, 
         return ArmControl(controller, law.actuation_output, not continuous_torque_law, None, [],
                           {"twist": controller.camera_twist})
     use_validity = scenario.sensor.rendered or scenario.simulation.on_feature_loss == "continue"
-    controller = add_ibvs_controller(builder, ibvs_parameters(scenario, period=0.0), measurement, goal, use_validity,
-                                     tracking=tracking is not None)
+    controller = add_law(builder, scenario, servo_parameters(scenario, period=0.0, exact_hold=False), measurement,
+                         goal, use_validity, target_points(scenario), geometry, intrinsics, believed,
+                         arm_plant.camera_pose, arm_plant.target_pose, tracking=tracking is not None)
     if tracking is not None:
         connect_tracking(builder, controller.system, tracking)
     resolved_rate = add_resolved_rate(builder, arm, robot, q0, controller.camera_twist, T, delay)
@@ -145,7 +151,7 @@ def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, 
                                       "joint_velocity_command": ik.joint_velocity_command_output},
                             T, suffix="_ik_record")
     return ArmControl(controller, torque_command, False, resolved_rate,
-                      [SampleRecord(ik_record.pop("sample_time"), ik_record, offset=delay)], {})
+                      [SampleRecord(ik_record.pop("sample_time"), ik_record, offset=delay)], law_rows(controller))
 
 
 def add_arm_judge(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, arm_plant, measurement: Measurement,
@@ -206,7 +212,7 @@ def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, exte
     else:
         goal = add_goal(builder, *desired_measurement(geometry, p_OP, intrinsics, believed))
     control = add_arm_control(builder, scenario, arm, q0, arm_plant, measurement, goal, delay, continuous_torque_law,
-                              tracking)
+                              geometry, intrinsics, believed, tracking)
     torque_limits = robot.torque_limit_scale * arm.torque_limits
     plant_holds_torque = robot.discrete_plant and abs(robot.plant_time_step - robot.torque_period) < 1e-12
     applied, saturated = add_torque_saturation(
