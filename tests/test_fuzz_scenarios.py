@@ -36,9 +36,9 @@ BASES = {"tutorial4pts": 2.0, "rot90z": 2.0, "moving_target": 2.0, "puma_eye_to_
 VALUES = [".nan", ".inf", "-.inf", "1e300", "1.0e+300", "-1.0e+300", "1.0e-300", "0", "0.0", "-1.0", "1.0e9",
           "'text'", "[]", "{}", "null", "true", "@@"]
 
-_SCALAR_LINE = re.compile(r"^(?P<head>\s*(?:-\s+)?(?P<key>\w+):\s*)(?P<value>-?[0-9][0-9.eE+-]*)\s*(?:#.*)?$")
-_LIST_LINE = re.compile(r"^(?P<head>\s*(?P<key>\w+):\s*)(?P<value>\[[-0-9.eE+,\[\]\s]*\])\s*(?:#.*)?$")
-_NUMBER = re.compile(r"-?[0-9][0-9.eE+-]*")
+#: A number in a YAML line (not part of a word: ``x_true0``, ``1e-6`` as a whole).
+_NUMBER = re.compile(r"(?<![\w.])-?[0-9][0-9.]*(?:[eE][+-]?[0-9]+)?(?![\w.])")
+_KEY = re.compile(r"(\w+):")
 #: A field named in a message: a dotted path (``controller.gain``) or an indexed one.
 _FIELD = re.compile(r"\b[a-z_0-9]+(\.[A-Za-z_0-9]+|\[\d+\])+")
 
@@ -52,19 +52,19 @@ def _base_text(name: str) -> str:
 
 
 def _mutations(name: str):
-    """(line number, key, entry index or None, mutated text) for every numeric field of ``name``."""
+    """(line number, key, entry index, mutate) for every number of ``name``'s file that follows
+    a key on its line (scalars, list entries, inline mappings such as ``!AngleAxis {angle_deg:
+    ..., axis: [...]}``); ``mutate(value_text)`` returns the file with that number replaced."""
     lines = _base_text(name).splitlines()
     for number, line in enumerate(lines):
-        scalar, listed = _SCALAR_LINE.match(line), _LIST_LINE.match(line)
-        if scalar:
-            yield number, scalar["key"], None, lambda v, n=number, m=scalar: _replace(lines, n, m["head"] + v)
-        elif listed:
-            entries = list(_NUMBER.finditer(listed["value"]))
-            for index, entry in enumerate(entries[:6]):  # a few entries of a long list
-                def mutate(v, n=number, m=listed, e=entry):
-                    value = m["value"]
-                    return _replace(lines, n, m["head"] + value[:e.start()] + v + value[e.end():])
-                yield number, listed["key"], index, mutate
+        code = line.split("#", 1)[0]
+        entries = [m for m in _NUMBER.finditer(code) if list(_KEY.finditer(code[:m.start()]))]
+        for index, entry in enumerate(entries[:6]):  # a few entries of a long list
+            key = list(_KEY.finditer(code[:entry.start()]))[-1].group(1)
+
+            def mutate(v, n=number, e=entry):
+                return _replace(lines, n, lines[n][:e.start()] + v + lines[n][e.end():])
+            yield number, key, index, mutate
 
 
 def _replace(lines: list[str], number: int, line: str) -> str:
@@ -111,7 +111,7 @@ def _check_verdict_is_true(summary: dict, scenario) -> None:
 def test_a_mutated_scenario_is_refused_by_name_or_runs_honestly(case, tmp_path, capsys):
     name, number, key, index, value = _cases()[case]
     text = _mutated(name, number, index, value)
-    where = f"{name} line {number + 1} ({key}{'' if index is None else f' entry {index}'}) = {value}"
+    where = f"{name} line {number + 1} ({key}, number {index} of the line) = {value}"
     via_cli = case % 8 == 0
     if via_cli:
         path = tmp_path / "mutated.yaml"
@@ -128,14 +128,14 @@ def test_a_mutated_scenario_is_refused_by_name_or_runs_honestly(case, tmp_path, 
         summary = _strict_json((tmp_path / "run" / "summary.json").read_text())
         _check_verdict_is_true(summary, scenario_from_yaml(text, source=str(path)))
         return
-    try:
+    try:  # refused when loading, or when the loop is built (a start the robot cannot reach...)
         scenario = scenario_from_yaml(text, source=f"fuzz:{name}")
+        result = simulate(scenario, wall_time_limit=60)
     except ScenarioError as error:
         message = str(error)
         assert message.startswith(f"fuzz:{name}"), (where, message)
         assert key in message or _FIELD.search(message), (where, message)
         return
-    result = simulate(scenario, wall_time_limit=60)
     result.summary.write_json(tmp_path / "summary.json")
     summary = _strict_json((tmp_path / "summary.json").read_text())
     _check_verdict_is_true(summary, scenario)
@@ -146,7 +146,7 @@ def test_the_fuzzer_reaches_every_numeric_field_of_its_scenarios():
     """The generator enumerates each base scenario's numeric fields (a guard on the regexes:
     a file layout change must not silently shrink the fuzzing)."""
     keys = {name: {key for _, key, _, _ in _mutations(name)} for name in BASES}
-    assert {"fx", "fy", "width", "height", "points", "translation", "deg", "gain", "period", "duration",
-            "stop_tolerance"} <= keys["tutorial4pts"]
-    assert {"q_initial_deg", "kp", "kd", "plant_time_step", "torque_period"} <= keys["puma_eye_to_hand"]
+    assert {"fx", "fy", "width", "height", "points", "translation", "angle_deg", "axis", "gain", "period",
+            "duration", "stop_tolerance"} <= keys["tutorial4pts"]
+    assert {"q_initial_deg", "kp", "kd", "plant_time_step", "torque_period", "deg"} <= keys["puma_eye_to_hand"]
     assert len(_cases()) == min(CASES, sum(len(list(_mutations(n))) for n in BASES) * len(VALUES))
