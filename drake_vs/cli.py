@@ -7,6 +7,8 @@
     drake-vs analyze SCENARIO [--out DIR]        stability report (local, linearized, Lyapunov, region of attraction)
     drake-vs plan SCENARIO_OR_DEMOS [--out DIR]  plan from demonstrations: plan.csv, plan.json, plan.png
     drake-vs list                                list the shipped scenarios
+    drake-vs sweep SPEC.yaml [--out DIR]         a sweep spec: sweep.parquet, sweep.json, sweep.png
+    drake-vs study robustness SCENARIO           robustness to calibration errors (robustness.md, .csv, .json, .png)
 
 A SCENARIO is a YAML file or the name of a shipped scenario.
 """
@@ -79,6 +81,10 @@ def main(argv: list[str] | None = None) -> int:
                         "planning parameters")
     p.add_argument("--out", type=Path, default=None, help="plan folder (default: results/<name>/plan)")
     p.add_argument("--no-plot", action="store_true", help="skip plan.png")
+
+    from drake_vs.studies.commands import add_parsers as add_study_parsers
+
+    add_study_parsers(sub)  # sweep, study (drake_vs/studies/commands.py)
 
     args = parser.parse_args(argv)
     try:
@@ -283,6 +289,15 @@ def _plan(args) -> int:
 
 
 _COMMANDS = {"analyze": _analyze, "plan": _plan, "simulate": _simulate, "graph": _graph, "diagrams": _diagrams, "list": _list}
+
+
+def _study_command(args) -> int:
+    from drake_vs.studies.commands import COMMANDS
+
+    return COMMANDS[args.command](args)
+
+
+_COMMANDS.update(dict.fromkeys(("sweep", "study"), _study_command))
 
 if __name__ == "__main__":
     sys.exit(main())
