@@ -13,28 +13,23 @@ Each run is classified from its verdict: ``converged``, ``camera_retreat`` (dive
 the optical axis), ``diverged`` (runaway or non-finite), ``local_minimum``, ``singular``,
 ``features_lost``, ``limit_reached``, ``time_out``.
 
-Runs go to a process pool (Drake's Python ``MonteCarloSimulation`` has no parallel mode).
-Each worker builds one Diagram per depth mode and reuses it, resetting only the initial
-camera pose.  Random samples come from ``numpy.random.default_rng(seed)`` drawn in the parent,
-so a sweep is reproducible whatever the number of processes.
+Runs go to the sweep engine (:mod:`drake_vs.studies`: a process pool by default, Dask, or the
+batched free-camera diagram).  Each worker builds one Diagram per depth mode and reuses it,
+resetting only the initial camera pose.  Random samples come from
+``numpy.random.default_rng(seed)`` drawn in the parent, so a sweep is reproducible whatever the
+executor or its number of workers.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 import sys
-import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from drake_vs.loops import build_free_camera_loop
-from drake_vs.scenario import Scenario, derive_geometry, scenario_from_yaml, scenario_to_yaml, scenario_with
+from drake_vs.scenario import Scenario, derive_geometry, scenario_with
 from drake_vs.se3 import pose_vector_from_rigid_transform
-from drake_vs.simulation import simulate
 from drake_vs.verdicts import Verdict
 
 CLASSES = ("converged", "camera_retreat", "diverged", "local_minimum", "singular", "features_lost",
@@ -154,66 +149,60 @@ def classify(verdict: str, reason: str) -> str:
     return verdict
 
 
-# ---------------------------------------------------------------------------- workers
-
-_WORKER: dict = {}
+# ---------------------------------------------------------------------------- the sweep
 
 
-def _worker_init(scenario_yaml: str, source: str) -> None:
-    _WORKER.clear()
-    _WORKER["scenario"] = scenario_from_yaml(scenario_yaml, source)
-    _WORKER["loops"] = {}
+def region_runs(scenario: Scenario, spec: SweepSpec) -> tuple[list, list[RunRecord]]:
+    """The sweep as engine runs (one per perturbation and depth mode, keyed by its index), and
+    the records of the starts that need no run (a point behind the camera: ``features_lost``).
+
+    Returns ``(runs, immediate)``; each run's ``params`` carry the index, depth mode, grid flag
+    and perturbation that :func:`run_sweep` turns back into a :class:`RunRecord`."""
+    from drake_vs.scenario import target_points
+    from drake_vs.studies import Run
+
+    geometry = derive_geometry(scenario)
+    p_OP = target_points(scenario)
+    perturbations = spec.perturbations()
+    n_grid = len(spec.rolls_deg) * len(spec.depth_ratios)
+    runs, immediate = [], []
+    for i, perturbation in enumerate(perturbations):
+        X_CO0 = perturbed_X_CO(geometry.X_CO_desired, perturbation)
+        X_WC0 = geometry.X_WO @ X_CO0.inverse()
+        min_depth = float((X_CO0.rotation().matrix()[2] @ p_OP.T + X_CO0.translation()[2]).min())
+        for j, mode in enumerate(spec.depth_modes):
+            index = i * len(spec.depth_modes) + j
+            grid = i < n_grid
+            if min_depth <= 0:
+                immediate.append(RunRecord(index, mode, perturbation, "features_lost",
+                                           f"a point starts behind the camera (Z = {min_depth:.3g} m)", 0.0,
+                                           float("nan"), grid))
+                continue
+            overrides = {} if scenario.controller.depth == mode else {"controller.depth": mode}
+            runs.append(Run(key=str(index), scenario=scenario, overrides=overrides,
+                            initial_pose_WC=tuple(pose_vector_from_rigid_transform(X_WC0)),
+                            params={"index": index, "depth_mode": mode, "grid": grid, **asdict(perturbation)}))
+    return runs, immediate
 
 
-def _run_tasks(tasks: list[tuple[int, str, Perturbation, bool]]) -> list[RunRecord]:
-    records = []
-    for index, depth_mode, perturbation, grid in tasks:
-        loops = _WORKER["loops"]
-        if depth_mode not in loops:
-            s = _WORKER["scenario"]
-            if s.controller.depth != depth_mode:
-                s = scenario_with(s, **{"controller.depth": depth_mode})
-            loops[depth_mode] = (s, build_free_camera_loop(s))
-        scenario, loop = loops[depth_mode]
-        X_CO0 = perturbed_X_CO(loop.geometry.X_CO_desired, perturbation)
-        X_WC0 = loop.geometry.X_WO @ X_CO0.inverse()
-        min_depth = float((X_CO0.rotation().matrix()[2] @ loop.point_camera.p_OP.T + X_CO0.translation()[2]).min())
-        if min_depth <= 0:
-            records.append(RunRecord(index, depth_mode, perturbation, "features_lost",
-                                     f"a point starts behind the camera (Z = {min_depth:.3g} m)", 0.0, float("nan"), grid))
-            continue
-        result = simulate(scenario, loop=loop, initial_pose_WC=pose_vector_from_rigid_transform(X_WC0))
-        s = result.summary
-        records.append(RunRecord(index, depth_mode, perturbation, classify(s.verdict, s.reason), s.reason,
-                                 s.final_time, s.final_error_norm, grid))
-    return records
+def _record_from(record: dict) -> RunRecord:
+    perturbation = Perturbation(**{f: record[f"param.{f}"] for f in Perturbation.__dataclass_fields__})
+    verdict, reason = record["verdict"], record["reason"]
+    final_error = record["final_error_norm"]
+    return RunRecord(record["param.index"], record["param.depth_mode"], perturbation, classify(verdict, reason),
+                     reason, record["final_time"] if record["final_time"] is not None else 0.0,
+                     float("nan") if final_error is None else final_error, record["param.grid"])
 
 
-def _progress(done: int, total: int, start: float, stream=sys.stderr, _last=[-1]) -> None:
-    """A progress bar on a terminal; on a pipe or file, a line per quarter."""
-    if stream is None:
-        return
-    width = 30
-    filled = int(width * done / max(total, 1))
-    elapsed = time.perf_counter() - start
-    rate = done / elapsed if elapsed > 0 else 0.0
-    eta = f"{(total - done) / rate:.0f} s" if rate > 0 else "?"
-    text = f"sweep [{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs, {rate:.1f} runs/s, eta {eta}"
-    if getattr(stream, "isatty", lambda: False)():
-        stream.write("\r  " + text + ("\n" if done == total else ""))
-    else:
-        quarter = 4 * done // max(total, 1)
-        if quarter == _last[0] and done != total:
-            return
-        _last[0] = -1 if done == total else quarter
-        stream.write("  " + text + "\n")
-    stream.flush()
+def run_sweep(scenario: Scenario, spec: SweepSpec, processes: int | None = None, chunk_size: int | None = None,
+              progress=sys.stderr, executor=None) -> SweepResult:
+    """Run every perturbation for every depth mode on the sweep engine (:mod:`drake_vs.studies`).
 
+    ``executor`` is any of the engine's (default: a :class:`~drake_vs.studies.LocalPool` of
+    ``processes``, all cores when None; 1 runs in this process); ``progress`` None shows no bar."""
+    from drake_vs.studies import LocalPool
+    from drake_vs.studies import run_sweep as run_engine
 
-def run_sweep(scenario: Scenario, spec: SweepSpec, processes: int | None = None, chunk_size: int = 8,
-              progress=sys.stderr) -> SweepResult:
-    """Run every perturbation for every depth mode.  ``processes`` defaults to all cores;
-    1 runs in this process (no pool)."""
     changes = {}
     if spec.stop_tolerance is not None:
         changes["simulation.stop_tolerance"] = spec.stop_tolerance
@@ -221,34 +210,13 @@ def run_sweep(scenario: Scenario, spec: SweepSpec, processes: int | None = None,
         changes["simulation.duration"] = spec.duration
     if changes:
         scenario = scenario_with(scenario, **changes)
-    derive_geometry(scenario)
-    perturbations = spec.perturbations()
-    n_grid = len(spec.rolls_deg) * len(spec.depth_ratios)
-    tasks = [(i * len(spec.depth_modes) + j, mode, p, i < n_grid)
-             for i, p in enumerate(perturbations) for j, mode in enumerate(spec.depth_modes)]
-    chunks = [tasks[k:k + chunk_size] for k in range(0, len(tasks), chunk_size)]
-    if processes is None:
-        processes = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    text = scenario_to_yaml(scenario)
-    start = time.perf_counter()
-    records: list[RunRecord] = []
-    _progress(0, len(tasks), start, progress)
-    if processes == 1:
-        _worker_init(text, scenario.source)
-        for chunk in chunks:
-            records += _run_tasks(chunk)
-            _progress(len(records), len(tasks), start, progress)
-    else:
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=processes, mp_context=context, initializer=_worker_init,
-                                 initargs=(text, scenario.source)) as pool:
-            futures = [pool.submit(_run_tasks, chunk) for chunk in chunks]
-            for future in as_completed(futures):
-                records += future.result()
-                _progress(len(records), len(tasks), start, progress)
-    wall = time.perf_counter() - start
-    records.sort(key=lambda r: r.index)
-    return SweepResult(spec=spec, records=records, wall_time=wall, processes=processes,
+    runs, immediate = region_runs(scenario, spec)
+    if executor is None:
+        executor = LocalPool(processes)
+    outcome = run_engine(runs, executor, chunk_size=chunk_size, progress=progress is not None, desc="region sweep")
+    records = sorted(immediate + [_record_from(r) for r in outcome.records], key=lambda r: r.index)
+    wall = outcome.wall_time
+    return SweepResult(spec=spec, records=records, wall_time=wall, processes=max(executor.workers, 1),
                        runs_per_second=len(records) / wall if wall > 0 else 0.0)
 
 
