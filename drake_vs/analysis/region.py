@@ -120,6 +120,7 @@ class SweepResult:
     processes: int
     runs_per_second: float = 0.0
     fractions: dict = field(default_factory=dict)
+    executor: str = ""
 
     def fraction_converged(self, depth_mode: str) -> float:
         rows = [r for r in self.records if r.depth_mode == depth_mode]
@@ -132,6 +133,7 @@ class SweepResult:
     def to_json_dict(self) -> dict:
         return {
             "processes": self.processes,
+            "executor": self.executor,
             "wall_time_s": self.wall_time,
             "runs": len(self.records),
             "seed": self.spec.seed,
@@ -198,8 +200,9 @@ def run_sweep(scenario: Scenario, spec: SweepSpec, processes: int | None = None,
               progress=sys.stderr, executor=None) -> SweepResult:
     """Run every perturbation for every depth mode on the sweep engine (:mod:`drake_vs.studies`).
 
-    ``executor`` is any of the engine's (default: a :class:`~drake_vs.studies.LocalPool` of
-    ``processes``, all cores when None; 1 runs in this process); ``progress`` None shows no bar."""
+    ``executor`` is any of the engine's; by default a :class:`~drake_vs.studies.LocalPool` of
+    ``processes`` when given (1 runs in this process), else the engine's choice (the batched
+    diagram for the sampled IBVS law, else all cores); ``progress`` None shows no bar."""
     from drake_vs.studies import LocalPool
     from drake_vs.studies import run_sweep as run_engine
 
@@ -211,13 +214,13 @@ def run_sweep(scenario: Scenario, spec: SweepSpec, processes: int | None = None,
     if changes:
         scenario = scenario_with(scenario, **changes)
     runs, immediate = region_runs(scenario, spec)
-    if executor is None:
+    if executor is None and processes is not None:
         executor = LocalPool(processes)
     outcome = run_engine(runs, executor, chunk_size=chunk_size, progress=progress is not None, desc="region sweep")
     records = sorted(immediate + [_record_from(r) for r in outcome.records], key=lambda r: r.index)
     wall = outcome.wall_time
-    return SweepResult(spec=spec, records=records, wall_time=wall, processes=max(executor.workers, 1),
-                       runs_per_second=len(records) / wall if wall > 0 else 0.0)
+    return SweepResult(spec=spec, records=records, wall_time=wall, processes=outcome.workers,
+                       runs_per_second=len(records) / wall if wall > 0 else 0.0, executor=outcome.executor)
 
 
 def plot_region(result: SweepResult, path, title: str = "") -> None:

@@ -223,7 +223,7 @@ def _sampled_markdown(s: SampledLinearization) -> list[str]:
 
 def _region_markdown(rg: SweepResult) -> list[str]:
     lines = ["", "## Region of attraction", "",
-             f"{len(rg.records)} runs on {rg.processes} processes in {rg.wall_time:.1f} s "
+             f"{len(rg.records)} runs ({rg.executor or f'{rg.processes} processes'}) in {rg.wall_time:.1f} s "
              f"(seed {rg.spec.seed}).", "", "| depth mode | converged | classes |", "|---|---|---|"]
     for mode in rg.spec.depth_modes:
         counts = ", ".join(f"{k} {v}" for k, v in rg.counts(mode).items())

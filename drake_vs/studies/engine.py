@@ -42,6 +42,7 @@ class SweepOutcome:
     skipped: int
     executor: str
     table: object = None
+    workers: int = 1
     extra: dict = field(default_factory=dict)
 
     @property
@@ -84,11 +85,19 @@ def _check_keys(runs: list[Run]) -> None:
         seen.add(run.key)
 
 
+def default_executor(runs: list[Run]):
+    """The batched diagram when every run is a free-camera run of the sampled IBVS law
+    (:func:`~drake_vs.studies.batched.all_batchable`), else a local pool on all cores."""
+    from drake_vs.studies.batched import BatchedExecutor, all_batchable
+
+    return BatchedExecutor() if all_batchable(runs) else LocalPool()
+
+
 def iter_sweep(runs: list[Run], executor=None, table: ResultsTable | None = None, chunk_size: int | None = None):
     """Yield ``(position, record, fresh)`` as runs finish: ``position`` in ``runs``; ``fresh``
     False for records a resumed ``table`` already held (those come first)."""
     _check_keys(runs)
-    executor = LocalPool() if executor is None else executor
+    executor = default_executor(runs) if executor is None else executor
     done = table.done() if table is not None else {}
     for i, run in enumerate(runs):
         if run.key in done:
@@ -107,6 +116,8 @@ def iter_sweep(runs: list[Run], executor=None, table: ResultsTable | None = None
                 table.add([record])
             yield i, record, True
         return
+    if chunk_size is None:
+        chunk_size = getattr(executor, "chunk_size", None)
     if chunk_size is None:
         chunk_size = max(1, min(16, math.ceil(len(prepared) / (4 * max(executor.workers, 1)))))
     positions = [i for i, _ in todo]
@@ -129,8 +140,9 @@ def run_sweep(runs: list[Run], executor=None, table=None, chunk_size: int | None
 
     Args:
         runs: the runs; keys unique.
-        executor: a :class:`LocalPool` (default: all cores), a :class:`DaskExecutor`, or a
-            :class:`~drake_vs.studies.batched.BatchedExecutor`.
+        executor: a :class:`LocalPool`, a :class:`DaskExecutor`, or a
+            :class:`~drake_vs.studies.batched.BatchedExecutor`; default (None): batched when every
+            run is a free-camera run of the sampled IBVS law, else a local pool on all cores.
         table: a :class:`ResultsTable` or a file name (``.parquet``/``.csv``): records stream to
             it, and runs it already holds are not run again.
         chunk_size: runs per task (default: about four tasks per worker, at most 16 runs each).
@@ -140,7 +152,7 @@ def run_sweep(runs: list[Run], executor=None, table=None, chunk_size: int | None
 
     if table is not None and not isinstance(table, ResultsTable):
         table = ResultsTable(table)
-    executor = LocalPool() if executor is None else executor
+    executor = default_executor(runs) if executor is None else executor
     records: list = [None] * len(runs)
     skipped = 0
     bar = progress_bar(len(runs), desc, unit="run", quiet=not progress)
@@ -156,7 +168,8 @@ def run_sweep(runs: list[Run], executor=None, table=None, chunk_size: int | None
             table.write(order=[run.key for run in runs])
     wall = time.perf_counter() - start
     return SweepOutcome(records=records, wall_time=wall, executed=len(runs) - skipped, skipped=skipped,
-                        executor=executor.describe(), table=None if table is None else table.path)
+                        executor=executor.describe(), table=None if table is None else table.path,
+                        workers=max(executor.workers, 1))
 
 
 __all__ = ["DaskExecutor", "LocalPool", "SweepOutcome", "iter_sweep", "run_sweep"]

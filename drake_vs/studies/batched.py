@@ -1,0 +1,301 @@
+"""Batched free-camera runs: B runs of one free-camera scenario (one law, one goal; each its own
+start pose) in one Drake diagram, integrated by Drake's Simulator like the single-run diagram.
+
+::
+
+    BatchedFreeCamera ─camera_pose (7B)─► BatchedPointCamera ─features, depths, visible─►
+          ▲   ▲                                   BatchedIbvsController ─camera_twist (6B)─┐
+          │   └──────────── active (B) ◄── BatchedRunJudge ◄──── twist, condition ────────┤
+          └─────────────────────────────────────────────────────────────────────────────────┘
+
+Every system updates at the controller's samples ``k T`` (the camera's exact hold, the law, the
+judge), reading the state of before, as the single loop does; a run the judge ends is masked
+out (its camera stays where the run ended, its law and judge skip it).  The diagram stops when
+every run has ended, or at the single run's end time.
+
+:func:`simulate_batch` gives one summary per run (the verdict and reason the single run would
+give, its final errors and times) and optionally the camera trajectories; :class:`BatchedExecutor`
+is the sweep engine's executor for such runs.  :func:`batchable` says whether a scenario can be
+batched: a free camera with an ideal sensor, the sampled IBVS law, the exact hold, a still
+target, and features lost ending the run (``on_feature_loss: stop``).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import LogVectorOutput
+
+from drake_vs.loops.parts import desired_measurement
+from drake_vs.projection import DEFAULT_MIN_DEPTH
+from drake_vs.scenario import (
+    Scenario,
+    believed_intrinsics,
+    derive_geometry,
+    ibvs_parameters,
+    make_intrinsics,
+    target_points,
+)
+from drake_vs.se3 import pose_vector_from_rigid_transform, relative_pose_vectors, rotation_angle_between
+from drake_vs.systems.batched_camera import BatchedFreeCamera, BatchedPointCamera
+from drake_vs.systems.batched_servo import (
+    JUDGE_COLUMNS,
+    LOCAL_MINIMUM_RATIO,
+    LOST,
+    NON_FINITE,
+    RETREAT,
+    SINGULAR,
+    SINGULAR_CONDITION,
+    VERDICT_CODES,
+    BatchedIbvsController,
+    BatchedRunJudge,
+)
+from drake_vs.systems.run_judge import JudgeRules
+
+#: Largest batch one diagram holds (bigger sweeps are split).
+MAX_BATCH = 4096
+
+
+def batchable(scenario: Scenario) -> str | None:
+    """None when the scenario's runs can be batched, else why not."""
+    sim, controller = scenario.simulation, scenario.controller
+    checks = (
+        (scenario.robot is None, "it has a robot"),
+        (scenario.sensor.kind == "ideal", f"its sensor is {scenario.sensor.kind}"),
+        (getattr(controller, "law", "ibvs") == "ibvs", f"its law is {getattr(controller, 'law', '?')}"),
+        (controller.period > 0, "its law is continuous (controller.period 0)"),
+        (sim.camera_motion == "exact_hold", f"its camera motion is {sim.camera_motion}"),
+        (scenario.target.twist is None, "its target moves"),
+        (sim.on_feature_loss == "stop", "it continues on feature loss"),
+    )
+    for ok, why in checks:
+        if not ok:
+            return why
+    return None
+
+
+@dataclass
+class BatchedLoop:
+    """The batched diagram and its systems; ``end_time`` as the single loop's."""
+
+    scenario: Scenario
+    diagram: object
+    camera: BatchedFreeCamera
+    point_camera: BatchedPointCamera
+    controller: BatchedIbvsController
+    judge: BatchedRunJudge
+    pose_log: object | None
+    desired_pose_CO: np.ndarray
+    pose_WO: np.ndarray
+    period: float
+    end_time: float
+
+
+def build_batched_loop(scenario: Scenario, initial_poses_WC, log_poses: bool = False) -> BatchedLoop:
+    """The batched diagram of ``scenario`` for B start poses ``initial_poses_WC`` (B, 7)."""
+    why = batchable(scenario)
+    if why is not None:
+        raise ValueError(f"{scenario.source}: cannot batch this scenario: {why}")
+    poses = np.atleast_2d(np.asarray(initial_poses_WC, dtype=float))
+    intrinsics, believed = make_intrinsics(scenario), believed_intrinsics(scenario)
+    geometry = derive_geometry(scenario)
+    p_OP = target_points(scenario)
+    parameters = ibvs_parameters(scenario)
+    sim = scenario.simulation
+    B, n, T = len(poses), len(p_OP), parameters.period
+    pose_WO = pose_vector_from_rigid_transform(geometry.X_WO)
+    s_star, Z_star = desired_measurement(geometry, p_OP, intrinsics, believed)
+
+    builder = DiagramBuilder()
+    camera = builder.AddNamedSystem("batched_free_camera", BatchedFreeCamera(poses, T))
+    point_camera = builder.AddNamedSystem("batched_point_camera", BatchedPointCamera(
+        p_OP, intrinsics, pose_WO, B, image_margin=sim.image_margin,
+        believed_intrinsics=None if believed is intrinsics else believed))
+    controller = builder.AddNamedSystem("batched_ibvs_controller", BatchedIbvsController(n, B, parameters, s_star, Z_star))
+    _, Z0, _ = point_camera.project(camera.initial_poses_WC)
+    limits = sim.max_depth_ratio * np.maximum(Z0.max(axis=1), Z_star.max())
+    rules = JudgeRules(tolerance=sim.stop_tolerance, stop_on_loss=True, gain=scenario.controller.gain,
+                       local_minimum=True, min_depth=DEFAULT_MIN_DEPTH)
+    judge = builder.AddNamedSystem("batched_run_judge", BatchedRunJudge(n, B, rules, s_star, limits, T))
+    builder.Connect(camera.camera_pose_output, point_camera.camera_pose_input)
+    builder.Connect(point_camera.features_output, controller.features_input)
+    builder.Connect(point_camera.depths_output, controller.depths_input)
+    for port in ("features", "depths", "visible"):
+        builder.Connect(point_camera.GetOutputPort(port), judge.GetInputPort(port))
+    builder.Connect(controller.camera_twist_output, judge.camera_twist_input)
+    builder.Connect(controller.interaction_condition_output, judge.interaction_condition_input)
+    builder.Connect(controller.camera_twist_output, camera.camera_twist_input)
+    builder.Connect(judge.active_output, camera.active_input)
+    builder.Connect(judge.active_output, controller.active_input)
+    pose_log = LogVectorOutput(camera.camera_pose_output, builder, publish_period=T) if log_poses else None
+    diagram = builder.Build()
+    diagram.set_name(f"{scenario.name}_batch_{B}")
+    end_time = float(np.floor(sim.duration / T + 1e-9) * T)
+    return BatchedLoop(scenario, diagram, camera, point_camera, controller, judge, pose_log,
+                       pose_vector_from_rigid_transform(geometry.X_CO_desired), pose_WO, T, end_time)
+
+
+@dataclass
+class BatchResult:
+    """What :func:`simulate_batch` returns: one summary dict per run (the fields of the sweep
+    engine's records), the camera trajectories (``t`` (K,), ``pose_WC`` (K, 7) per run, the rows
+    its single run would log) when asked for, and the batch's wall time (s) and steps."""
+
+    summaries: list[dict]
+    trajectories: list | None
+    wall_time: float
+    steps: int
+
+
+def _reasons(loop: BatchedLoop, table: np.ndarray, code: int, run: int) -> str:
+    rules, c, n = loop.judge.rules, loop.judge.col, loop.point_camera.num_points
+    row = table[run]
+    k = len(JUDGE_COLUMNS)
+    Z, visible = row[k:k + n], row[k + n:]
+    error, twist = float(np.sqrt(row[c["error2"]])), float(np.sqrt(row[c["twist2"]]))
+    if code == NON_FINITE:
+        return "a feature, depth or twist became non-finite (NaN or inf)"
+    if code == LOST:
+        lost = np.flatnonzero(visible < 0.5)
+        where = ", ".join(f"point {i} ({'behind the camera, Z = %.3g m' % Z[i] if Z[i] <= rules.min_depth else 'outside the image'})"
+                          for i in lost)
+        return f"{where}; {int(visible.sum())} of {n} valid (stop at the first lost feature)"
+    if code == RETREAT:
+        i = int(np.nanargmax(Z))
+        return f"camera retreat: point {i} at depth {Z[i]:.3g} m beyond the limit {loop.judge.depth_limits[run]:.3g} m"
+    if code == SINGULAR:
+        return f"interaction matrix condition number {row[c['condition']]:.3g} > {SINGULAR_CONDITION:.0e}"
+    if VERDICT_CODES[code] == "converged":
+        return f"||s - s*|| = {error:.3g} < tolerance {rules.tolerance:.3g}"
+    assert LOCAL_MINIMUM_RATIO > 0
+    return f"twist {twist:.3g} ~ 0 while ||s - s*|| = {error:.3g} (L_hat^+ e ~ 0)"
+
+
+def simulate_batch(scenario: Scenario, initial_poses_WC, trajectories: bool = False) -> BatchResult:
+    """Run B start poses of a batchable scenario together (see the module docstring)."""
+    loop = build_batched_loop(scenario, initial_poses_WC, log_poses=trajectories)
+    simulator = Simulator(loop.diagram)
+    judge = loop.judge
+    judge_context = judge.GetMyContextFromRoot(simulator.get_context())
+    simulator.set_monitor(lambda root: EventStatus.ReachedTermination(judge, "every run ended")
+                          if judge.all_done(judge.GetMyContextFromRoot(root)) else EventStatus.Succeeded())
+    start = time.perf_counter()
+    simulator.Initialize()
+    simulator.AdvanceTo(loop.end_time)
+    if not judge.all_done(judge.GetMyContextFromRoot(simulator.get_context())):
+        simulator.AdvancePendingEvents()  # the samples at the end time: the last judgement
+    wall = time.perf_counter() - start
+    context = simulator.get_context()
+    judge_context = judge.GetMyContextFromRoot(context)
+    table = judge.table(judge_context)
+    c = judge.col
+    final_WC = loop.camera.poses_at(loop.camera.GetMyContextFromRoot(context))
+    final_CO = relative_pose_vectors(final_WC, np.broadcast_to(loop.pose_WO, final_WC.shape))
+    sim = scenario.simulation
+    summaries = []
+    for b, row in enumerate(table):
+        code = int(row[c["code"]])
+        if code == 0:
+            verdict = "time_out"
+            reason = (f"the duration {sim.duration:g} s elapsed with ||s - s*|| = {row[c['last_error_norm']]:.3g} "
+                      f"above the tolerance {sim.stop_tolerance:.3g}")
+            final_time = loop.end_time
+        else:
+            verdict, reason, final_time = VERDICT_CODES[code], _reasons(loop, table, code, b), float(row[c["stop_time"]])
+        final = final_CO[b]
+        below3, below6 = row[c["time_below_1e_3"]], row[c["time_below_1e_6"]]
+        summaries.append(dict(
+            verdict=verdict, reason=reason, final_time=float(final_time), final_error_norm=float(row[c["last_error_norm"]]),
+            final_translation_error=float(np.linalg.norm(final[4:] - loop.desired_pose_CO[4:])),
+            final_rotation_error=float(rotation_angle_between(final[:4], loop.desired_pose_CO[:4])),
+            time_error_below_1e_3=None if np.isnan(below3) else float(below3),
+            time_error_below_1e_6=None if np.isnan(below6) else float(below6),
+            integrator_steps=int(row[c["rows"]])))
+    paths = None
+    if trajectories:
+        log = loop.pose_log.FindLog(context)
+        t, data = log.sample_times(), log.data().T.reshape(-1, len(table), 7)
+        paths = [(t[:int(row[c["rows"]])], data[:int(row[c["rows"]]), b]) for b, row in enumerate(table)]
+    return BatchResult(summaries, paths, wall, simulator.get_num_steps_taken())
+
+
+class BatchedExecutor:
+    """The sweep engine's executor for batchable runs: runs that share a scenario and overrides
+    (and differ by ``initial_pose_WC``) go into one diagram, in this process; runs that cannot
+    be batched (another scenario kind, a ``metrics`` callable) run one by one here."""
+
+    name = "batched"
+    workers = 1
+    chunk_size = MAX_BATCH
+
+    def describe(self) -> str:
+        return "batched diagram (in-process)"
+
+    def map_tasks(self, tasks):
+        from drake_vs.studies.worker import _loop_for, execute_run
+
+        for index, (texts, runs) in enumerate(tasks):
+            records: list = [None] * len(runs)
+            groups: dict = {}
+            for i, run in enumerate(runs):
+                groups.setdefault((run.scenario, repr(sorted(run.all_overrides().items()))), []).append(i)
+            for members in groups.values():
+                first = runs[members[0]]
+                try:
+                    scenario, loop = _loop_for(first.scenario, texts, first.all_overrides())
+                    why = batchable(scenario) or ("a run computes metrics" if any(
+                        runs[i].metrics is not None for i in members) else None)
+                except Exception:
+                    why = "the scenario does not build"
+                if why is not None:
+                    for i in members:
+                        records[i] = execute_run(runs[i], texts)
+                    continue
+                default = pose_vector_from_rigid_transform(loop.geometry.X_WC_initial)
+                poses = np.array([default if runs[i].initial_pose_WC is None else runs[i].initial_pose_WC
+                                  for i in members], dtype=float)
+                result = simulate_batch(scenario, poses)
+                for i, summary in zip(members, result.summaries):
+                    records[i] = _record(runs[i], texts, summary, result.wall_time / len(members))
+            yield index, records
+
+
+def _record(run, texts, summary: dict, wall: float) -> dict:
+    from drake_vs.studies.runs import base_record
+
+    record = base_record(run, texts[run.scenario][2])
+    record.update(summary)
+    record["wall_time"] = wall
+    record["worker"] = f"{os.getpid()}:batched"
+    return record
+
+
+def all_batchable(runs) -> bool:
+    """Every run is metrics-free, and every scenario-and-overrides group of them is batchable
+    (free-camera runs of the sampled IBVS law: see :func:`batchable`)."""
+    from drake_vs.scenario import load_scenario, scenario_with
+
+    if not runs or any(run.metrics is not None for run in runs):
+        return False
+    checked: dict = {}
+    for run in runs:
+        overrides = run.all_overrides()
+        key = (id(run.scenario) if isinstance(run.scenario, Scenario) else str(run.scenario),
+               repr(sorted(overrides.items())))
+        if key in checked:
+            continue
+        try:
+            scenario = run.scenario if isinstance(run.scenario, Scenario) else load_scenario(run.scenario)
+            if overrides:
+                scenario = scenario_with(scenario, **overrides)
+        except Exception:
+            return False
+        checked[key] = batchable(scenario) is None
+        if not checked[key]:
+            return False
+    return True

@@ -1,0 +1,231 @@
+"""Batched free-camera runs: each batched system against B copies of its single system, and the
+batched diagram against the single-run diagram (same verdicts, trajectories to 1e-9)."""
+
+import os
+
+import numpy as np
+import pytest
+
+from drake_vs.analysis.region import SweepSpec, region_runs
+from drake_vs.control_law import IbvsParameters, ibvs_twist
+from drake_vs.intrinsics import CameraIntrinsics
+from drake_vs.scenario import load_scenario, scenario_with
+from drake_vs.simulation import simulate
+from drake_vs.studies import LocalPool, comparable, run_sweep
+from drake_vs.studies.batched import BatchedExecutor, all_batchable, batchable, simulate_batch
+from drake_vs.studies.engine import default_executor
+from drake_vs.systems import FreeCamera, PointCamera
+from drake_vs.systems.batched_camera import BatchedFreeCamera, BatchedPointCamera
+from drake_vs.systems.batched_servo import (
+    VERDICT_CODES,
+    BatchedIbvsController,
+    BatchedRunJudge,
+    batched_ibvs_twists,
+)
+from drake_vs.systems.run_judge import JudgeRules, JudgeTiming, RunJudge
+
+TUTORIAL = load_scenario("tutorial4pts")
+K = CameraIntrinsics(fx=800.0, fy=780.0, cx=320.0, cy=240.0, width=640, height=480)
+K_BELIEVED = CameraIntrinsics(fx=880.0, fy=700.0, cx=330.0, cy=231.0, width=640, height=480)
+P_OP = np.array([[-0.1, -0.1, 0.0], [0.1, -0.1, 0.0], [0.1, 0.1, 0.0], [-0.1, 0.1, 0.0]])
+
+
+def _random_poses(rng, B):
+    q = rng.normal(size=(B, 4)) * [4, 0.3, 0.3, 1.0]
+    q[:, 0] = np.abs(q[:, 0])
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return np.hstack([q, rng.normal(scale=0.2, size=(B, 3)) + [0, 0, -0.8]])
+
+
+def test_batched_free_camera_is_b_free_cameras_and_holds_an_ended_run(rng):
+    B, T = 5, 0.04
+    poses = _random_poses(rng, B)
+    twists = rng.normal(scale=0.5, size=(B, 6))
+    active = np.array([1, 1, 0, 1, 1.0])
+    batch = BatchedFreeCamera(poses, T)
+    context = batch.CreateDefaultContext()
+    batch.GetInputPort("camera_twist").FixValue(context, twists.reshape(-1))
+    batch.GetInputPort("active").FixValue(context, active)
+    context.SetTime(0.031)
+    out = batch.GetOutputPort("camera_pose").Eval(context).reshape(B, 7)
+    for b in range(B):
+        single = FreeCamera(poses[b], hold_period=T)
+        c = single.CreateDefaultContext()
+        single.GetInputPort("camera_twist").FixValue(c, twists[b] if active[b] else np.zeros(6))
+        c.SetTime(0.031)
+        np.testing.assert_allclose(out[b], single.GetOutputPort("camera_pose").Eval(c), atol=1e-14)
+    np.testing.assert_allclose(out[2], poses[2] / np.r_[np.linalg.norm(poses[2, :4]) * np.ones(4), np.ones(3)],
+                               atol=1e-15)  # the ended run does not move
+
+
+@pytest.mark.parametrize("believed", [None, K_BELIEVED])
+def test_batched_point_camera_is_b_point_cameras(rng, believed):
+    B = 6
+    poses = _random_poses(rng, B)
+    poses[0, 6] = 0.05  # target points behind this camera
+    pose_WO = np.array([1.0, 0, 0, 0, 0.0, 0.0, 0.0])
+    batch = BatchedPointCamera(P_OP, K, pose_WO, B, image_margin=2.0, believed_intrinsics=believed)
+    context = batch.CreateDefaultContext()
+    batch.GetInputPort("camera_pose").FixValue(context, poses.reshape(-1))
+    features = batch.GetOutputPort("features").Eval(context).reshape(B, -1)
+    depths = batch.GetOutputPort("depths").Eval(context).reshape(B, -1)
+    visible = batch.GetOutputPort("visible").Eval(context).reshape(B, -1)
+    single = PointCamera(P_OP, K, image_margin=2.0, believed_intrinsics=believed)
+    c = single.CreateDefaultContext()
+    single.GetInputPort("target_pose").FixValue(c, pose_WO)
+    for b in range(B):
+        single.GetInputPort("camera_pose").FixValue(c, poses[b])
+        np.testing.assert_allclose(features[b], single.GetOutputPort("features").Eval(c), rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(depths[b], single.GetOutputPort("depths").Eval(c), atol=1e-14)
+        np.testing.assert_array_equal(visible[b], single.GetOutputPort("visible").Eval(c))
+    assert visible[0].sum() == 0 and visible[1:].sum() > 0
+
+
+@pytest.mark.parametrize("options", [dict(depth_mode="current"), dict(depth_mode="desired"), dict(depth_mode="mean"),
+                                     dict(depth_mode="constant", constant_depth=0.9),
+                                     dict(pseudo_inverse="damped", damping=0.3),
+                                     dict(max_linear_speed=0.05, max_angular_speed=0.2)])
+def test_batched_law_is_the_ibvs_law_per_run(rng, options):
+    B = 7
+    p = IbvsParameters(gain=0.7, period=0.04, **options)
+    s_star = np.array([-0.13, -0.13, 0.13, -0.13, 0.13, 0.13, -0.13, 0.13])
+    Z_star = np.full(4, 0.75)
+    s = s_star + rng.normal(scale=0.1, size=(B, 8))
+    Z = 0.75 + rng.uniform(-0.2, 0.4, size=(B, 4))
+    twists, conditions = batched_ibvs_twists(s, Z, s_star, Z_star, p,
+                                             BatchedIbvsController(4, 1, p, s_star, Z_star)._L_star)
+    for b in range(B):
+        twist, condition = ibvs_twist(s[b], Z[b], s_star, Z_star, p.gain, p.depth_mode, p.pseudo_inverse, p.damping,
+                                      p.max_linear_speed, p.max_angular_speed, p.constant_depth)
+        np.testing.assert_allclose(twists[b], twist, rtol=1e-11, atol=1e-14)
+        assert conditions[b] == pytest.approx(condition, rel=1e-11)
+    # The system: an initialization update computes every active run's twist, skips the others.
+    controller = BatchedIbvsController(4, B, p, s_star, Z_star)
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("features").FixValue(context, s.reshape(-1))
+    controller.GetInputPort("depths").FixValue(context, Z.reshape(-1))
+    active = np.ones(B)
+    active[3] = 0
+    controller.GetInputPort("active").FixValue(context, active)
+    update = controller.EvalUniquePeriodicDiscreteUpdate(context)
+    held = update.get_vector(0).get_value().reshape(B, 6)
+    np.testing.assert_allclose(np.delete(held, 3, axis=0), np.delete(twists, 3, axis=0), rtol=1e-14, atol=1e-16)
+    np.testing.assert_array_equal(held[3], np.zeros(6))
+
+
+def test_batched_judge_gives_each_run_the_run_judges_verdict(rng):
+    n = 4
+    rules = JudgeRules(tolerance=1e-3, stop_on_loss=True, gain=0.5, local_minimum=True, min_depth=1e-6)
+    s_star = np.array([-0.13, -0.13, 0.13, -0.13, 0.13, 0.13, -0.13, 0.13])
+    cases = [  # (features, depths, visible, twist, condition)
+        (s_star + 0.05, np.full(n, 0.8), np.ones(n), np.full(6, 0.1), 10.0),                    # none
+        (s_star + 1e-4, np.full(n, 0.8), np.ones(n), np.full(6, 0.1), 10.0),                    # converged
+        (s_star + 0.05, np.full(n, 0.8), np.array([1, 0, 1, 1.0]), np.full(6, 0.1), 10.0),      # lost
+        (s_star + 0.05, np.array([0.8, 9.0, 0.8, 0.8]), np.ones(n), np.full(6, 0.1), 10.0),      # retreat
+        (s_star + 0.05, np.full(n, 0.8), np.ones(n), np.full(6, 1e-9), 10.0),                   # local minimum
+        (s_star + 0.05, np.full(n, 0.8), np.ones(n), np.full(6, 0.1), 1e9),                     # singular
+        (s_star + np.nan, np.full(n, 0.8), np.ones(n), np.full(6, 0.1), 10.0),                  # non-finite
+        (s_star + 0.05, np.array([0.8, -0.5, 0.8, 0.8]), np.array([1, 0, 1, 1.0]), np.full(6, 0.1), 10.0),  # behind
+    ]
+    B = len(cases)
+    limits = np.full(B, 5.0)
+    judge = BatchedRunJudge(n, B, rules, s_star, limits, 0.04)
+    context = judge.CreateDefaultContext()
+    for name, k in (("features", 0), ("depths", 1), ("visible", 2), ("camera_twist", 3)):
+        judge.GetInputPort(name).FixValue(context, np.concatenate([np.ravel(case[k]) for case in cases]))
+    judge.GetInputPort("interaction_condition").FixValue(context, np.array([case[4] for case in cases]))
+    context.SetTime(0.4)
+    update = judge.EvalUniquePeriodicDiscreteUpdate(context)
+    table = update.get_vector(0).get_value().reshape(B, judge.width)
+    single = RunJudge(n, rules, JudgeTiming(0.04))
+    c = single.CreateDefaultContext()
+    single.set_depth_limit(c, 5.0)
+    for b, (s, Z, visible, twist, condition) in enumerate(cases):
+        for name, value in (("features", s), ("depths", Z), ("valid", visible), ("desired_features", s_star),
+                            ("camera_twist", twist), ("interaction_condition", [condition])):
+            single.GetInputPort(name).FixValue(c, np.asarray(value, float))
+        verdict, _ = single._judge_visual(c)
+        code = int(table[b, judge.col["code"]])
+        assert (VERDICT_CODES[code] if code else None) == (verdict.value if verdict else None), b
+        assert table[b, judge.col["active"]] == (0.0 if verdict else 1.0)
+        if verdict:
+            assert table[b, judge.col["stop_time"]] == 0.4
+
+
+def _region_starts(samples, seed=0, rolls=()):
+    runs, immediate = region_runs(TUTORIAL, SweepSpec(rolls_deg=rolls, depth_ratios=(1.0,) if rolls else (),
+                                                      random_samples=samples, seed=seed, depth_modes=("current",)))
+    assert not immediate
+    return np.array([run.initial_pose_WC for run in runs])
+
+
+def _check_agreement(scenario, poses):
+    batch = simulate_batch(scenario, poses, trajectories=True)
+    verdicts = []
+    for pose, summary, (t, path) in zip(poses, batch.summaries, batch.trajectories):
+        single = simulate(scenario, initial_pose_WC=pose)
+        s = single.summary
+        assert (summary["verdict"], summary["reason"], summary["final_time"], summary["integrator_steps"]) == \
+            (s.verdict, s.reason, s.final_time, s.integrator_steps)
+        np.testing.assert_array_equal(t, single.log.t)
+        np.testing.assert_allclose(path, single.log.pose_WC, atol=1e-9, rtol=0)
+        for name in ("final_error_norm", "final_translation_error", "final_rotation_error"):
+            assert summary[name] == pytest.approx(getattr(s, name), abs=1e-9)
+        for name in ("time_error_below_1e_3", "time_error_below_1e_6"):
+            assert summary[name] == getattr(s, name)
+        verdicts.append(s.verdict)
+    return verdicts
+
+
+def test_a_batch_agrees_with_the_single_runs():
+    # 20 random starts of the region sweep (roll 0-180 deg, depth 0.6-1.8, tilt, offset) and the
+    # half turn: they converge, lose features and retreat, each at its own sample.
+    verdicts = _check_agreement(TUTORIAL, _region_starts(20, rolls=(30.0, 180.0)))
+    assert {"converged", "features_lost", "diverged"} <= set(verdicts)
+
+
+def test_a_batch_agrees_with_single_runs_for_other_laws_and_a_calibration_error():
+    scenario = scenario_with(TUTORIAL, **{"controller.depth": "mean", "controller.pseudo_inverse": "damped",
+                                          "controller.damping": 0.01, "controller.max_angular_speed": 0.3,
+                                          "sensor.calibration_error.fx_scale": 1.2,
+                                          "sensor.calibration_error.cy_offset": -15.0,
+                                          "simulation.duration": 15.0, "simulation.stop_tolerance": 1e-2})
+    verdicts = _check_agreement(scenario, _region_starts(8, seed=3))
+    assert "converged" in verdicts
+
+
+def test_the_engine_batches_free_camera_runs_and_gets_the_pool_records():
+    runs, _ = region_runs(scenario_with(TUTORIAL, **{"simulation.duration": 10.0}),
+                          SweepSpec(rolls_deg=(0.0, 90.0), depth_ratios=(0.8, 1.4), random_samples=4,
+                                    depth_modes=("current", "desired")))
+    assert all_batchable(runs) and isinstance(default_executor(runs), BatchedExecutor)
+    batched = run_sweep(runs, progress=False)
+    pool = run_sweep(runs, LocalPool(1), progress=False)
+    assert batched.executor == "batched diagram (in-process)"
+    floats = ("final_error_norm", "final_translation_error", "final_rotation_error")
+    for a, b in zip(batched.records, pool.records):
+        a, b = comparable(a), comparable(b)
+        for name in floats:
+            assert a.pop(name) == pytest.approx(b.pop(name), abs=1e-9)
+        assert a == b
+
+
+def test_what_cannot_be_batched_is_said_and_runs_one_by_one():
+    assert batchable(TUTORIAL) is None
+    assert batchable(scenario_with(TUTORIAL, **{"controller.period": 0.0})) == "its law is continuous (controller.period 0)"
+    assert batchable(load_scenario("puma_eye_in_hand")) == "it has a robot"
+    assert batchable(load_scenario("moving_target")) == "its target moves"
+    continuous = scenario_with(TUTORIAL, **{"controller.period": 0.0, "simulation.duration": 2.0})
+    from drake_vs.studies import Run
+
+    runs = [Run("a", continuous), Run("b", TUTORIAL, {"simulation.duration": 2.0})]
+    assert not all_batchable(runs)
+    outcome = run_sweep(runs, BatchedExecutor(), progress=False)  # the continuous one runs alone
+    alone = simulate(continuous).summary
+    assert outcome.records[0]["reason"] == alone.reason and outcome.records[0]["worker"].endswith(":batched") is False
+
+
+@pytest.mark.skipif(os.environ.get("DRAKE_VS_SLOW_TESTS") != "1", reason="slow: DRAKE_VS_SLOW_TESTS=1 (about 3 min)")
+def test_the_1000_run_region_sweep_batched_agrees_with_single_runs():
+    verdicts = _check_agreement(TUTORIAL, _region_starts(1000))
+    assert len(verdicts) == 1000
