@@ -47,7 +47,7 @@ def executor_from(args):
 
 
 def add_parsers(sub) -> None:
-    """Register ``sweep`` (and ``study``) on the ``drake-vs`` subparsers."""
+    """Register ``sweep`` and ``study`` on the ``drake-vs`` subparsers."""
     p = sub.add_parser("sweep", help="run a sweep spec (a scenario with parameter grids and/or distributions): "
                                      "sweep.parquet (or .csv), sweep.json, sweep.png")
     p.add_argument("spec", metavar="SPEC.yaml", help="the sweep spec (docs/studies.md)")
@@ -56,6 +56,7 @@ def add_parsers(sub) -> None:
     p.add_argument("--csv", action="store_true", help="write the table as CSV (default: Parquet when pyarrow is there)")
     add_executor_arguments(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    add_study_parsers(sub)
 
 
 def sweep_command(args) -> int:
@@ -88,4 +89,63 @@ def sweep_command(args) -> int:
     return 0
 
 
-COMMANDS = {"sweep": sweep_command}
+def _percent_list(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated percentages such as 0,5,10, got {text!r}") from None
+    if not values or any(not 0 <= v < 100 for v in values):
+        raise argparse.ArgumentTypeError(f"percentages must be in [0, 100), got {text!r}")
+    return values
+
+
+def _law_list(text: str) -> list[str]:
+    laws = [v.strip() for v in text.split(",") if v.strip()]
+    if not laws:
+        raise argparse.ArgumentTypeError(f"expected comma-separated laws such as ibvs,pbvs, got {text!r}")
+    return laws
+
+
+def add_study_parsers(sub) -> None:
+    p = sub.add_parser("study", help="studies over many runs: robustness (to calibration errors)")
+    studies = p.add_subparsers(dest="study", required=True)
+    r = studies.add_parser("robustness", help="robustness of each law to calibration errors of the intrinsics "
+                                              "(the seed's Table 6.1): robustness.md, .csv, .json, .png")
+    r.add_argument("scenario", help="scenario file or shipped name (free camera or arm)")
+    r.add_argument("--errors", type=_percent_list, default=None, metavar="PERCENTS",
+                   help="error levels eps in percent (default 0,5,10,20,40,80; 0 is the nominal run)")
+    r.add_argument("--laws", type=_law_list, default=None,
+                   help="controller.law values (default ibvs,pbvs,hybrid: those this build has)")
+    r.add_argument("--trials", type=_whole(1, 10_000), default=50, help="trials (sign draws) per level (default 50)")
+    r.add_argument("--seed", type=_whole(0, 2**63 - 1), default=0, help="seed of the error signs")
+    r.add_argument("--duration", type=float, default=None, metavar="SECONDS",
+                   help="override simulation.duration of every run")
+    r.add_argument("--out", type=Path, default=None, help="results folder (default: results/<scenario>/robustness)")
+    add_executor_arguments(r)
+    r.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+
+
+def study_command(args) -> int:
+    from drake_vs.output_paths import results_folder
+    from drake_vs.scenario import load_scenario, scenario_with
+    from drake_vs.studies.robustness import (
+        DEFAULT_ERRORS_PERCENT,
+        DEFAULT_LAWS,
+        robustness_markdown,
+        run_robustness,
+        write_robustness,
+    )
+
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None:
+        scenario = scenario_with(scenario, **{"simulation.duration": args.duration})
+    out = results_folder(args.out, scenario.name, "robustness")
+    study = run_robustness(scenario, args.laws or DEFAULT_LAWS, args.errors or DEFAULT_ERRORS_PERCENT, args.trials,
+                           args.seed, executor_from(args), progress=not args.quiet, laws_requested=args.laws is not None)
+    written = write_robustness(study, out)
+    print(robustness_markdown(study))
+    print(f"wrote      {', '.join(str(p) for p in written)}")
+    return 0
+
+
+COMMANDS = {"sweep": sweep_command, "study": study_command}

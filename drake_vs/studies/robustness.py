@@ -1,0 +1,328 @@
+"""The robustness study: how far each law strays when the camera is badly calibrated (the
+seed's section 6.5.3, Table 6.1, Fig. 6.14).
+
+**Error model.**  At error level ``eps`` (a fraction; ``--errors`` are percent), the controller
+believes all four intrinsics off by ``(1 + s_i eps)``: ``fx_b = (1 + s_1 eps) fx``,
+``fy_b = (1 + s_2 eps) fy``, ``cx_b = (1 + s_3 eps) cx``, ``cy_b = (1 + s_4 eps) cy``, with signs
+``s_i = +-1`` drawn per trial from ``numpy.random.default_rng(seed)`` (trial j has the same signs
+at every level and for every law, so the curves compare like with like); ``eps = 0`` is the
+nominal run (one per law).  In the scenario this is ``sensor.calibration_error`` (``fx_scale =
+1 + s_1 eps``, ``cx_offset = s_3 eps cx`` px, ...): the camera that projects or renders stays
+true, only what the controller (and a pose estimator) believes changes.  The goal is taught by
+showing: the desired features are what the true camera sees at the goal, read through the
+believed intrinsics.
+
+**Metrics** per law and level (means over the trials):
+
+* convergence rate (fraction of trials with the verdict ``converged``);
+* steady-state error per axis (mm): the target's final position in the camera frame C (x right,
+  y down, z along the optical axis) against the goal ``p_CO*``, as |final - goal|;
+* RMS per axis (mm) over the trajectory of ``p_CO`` against the nominal run's (the shorter run
+  held at its end), and the total RMS ``sqrt(rms_x^2 + rms_y^2 + rms_z^2)`` (the convention of
+  the seed's Table 6.1);
+* final image error (px): the mean distance of the points from their desired pixels.
+
+The laws are ``controller.law`` values (an override per run): a law the scenario schema does not
+know is refused before any run.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from drake_vs.scenario import Scenario, ScenarioError, make_intrinsics, scenario_with
+from drake_vs.studies.runs import Run
+
+DEFAULT_ERRORS_PERCENT = (0.0, 5.0, 10.0, 20.0, 40.0, 80.0)
+DEFAULT_LAWS = ("ibvs", "pbvs", "hybrid")
+AXES = ("x", "y", "z")
+
+
+def check_laws(scenario: Scenario, laws, requested: bool) -> tuple[list[str], list[str]]:
+    """``(usable, unavailable)``: laws the scenario accepts as ``controller.law``.  A law asked
+    for explicitly (``requested``) that it does not accept is an error naming it."""
+    usable, unavailable = [], []
+    for law in laws:
+        try:
+            scenario_with(scenario, **{"controller.law": law})
+        except ScenarioError as error:
+            if requested:
+                raise ScenarioError(f"--laws: {law!r}: {str(error).split(': ', 1)[-1]}") from None
+            unavailable.append(law)
+            continue
+        usable.append(law)
+    if not usable:
+        raise ScenarioError(f"--laws: none of {', '.join(laws)} is a controller.law this scenario accepts")
+    return usable, unavailable
+
+
+def trial_signs(trials: int, seed: int) -> np.ndarray:
+    """(trials, 4) signs +-1 of the fx, fy, cx, cy errors."""
+    return np.where(np.random.default_rng(seed).random((trials, 4)) < 0.5, -1.0, 1.0)
+
+
+def calibration_overrides(scenario: Scenario, eps: float, signs) -> dict:
+    """The ``sensor.calibration_error`` of level ``eps`` with ``signs`` (see the module docstring)."""
+    K = make_intrinsics(scenario)
+    s = np.asarray(signs, dtype=float)
+    return {"sensor.calibration_error.fx_scale": float(1.0 + s[0] * eps),
+            "sensor.calibration_error.fy_scale": float(1.0 + s[1] * eps),
+            "sensor.calibration_error.cx_offset": float(s[2] * eps * K.cx),
+            "sensor.calibration_error.cy_offset": float(s[3] * eps * K.cy)}
+
+
+def _held(t, values, horizon):
+    """``values`` (K, 3) at the times ``horizon`` (M,), held at the last row past its end."""
+    idx = np.minimum(np.searchsorted(t, horizon - 1e-9), len(t) - 1)
+    return values[idx]
+
+
+def trajectory_metrics(result, run, nominal=None) -> dict:
+    """The study's metrics of one run (see the module docstring); ``nominal`` = (t, p_CO) of the
+    law's nominal run, or None (the nominal run itself)."""
+    log, loop = result.log, result.loop
+    p_CO = log.p_CO
+    goal = loop.geometry.X_CO_desired.translation()
+    out = {f"steady_{a}_mm": float(abs(p_CO[-1, i] - goal[i]) * 1e3) for i, a in enumerate(AXES)}
+    desired_px = loop.believed_intrinsics.normalized_to_pixel(loop.desired_features.reshape(-1, 2))
+    final_px = log.pixels[-1].reshape(-1, 2)
+    out["final_image_error_px"] = float(np.linalg.norm(final_px - desired_px, axis=1).mean())
+    if nominal is None:
+        rms = np.zeros(3)
+    else:
+        t_nominal, p_nominal = nominal
+        horizon = t_nominal if t_nominal[-1] >= log.t[-1] else log.t
+        diff = _held(log.t, p_CO, horizon) - _held(t_nominal, p_nominal, horizon)
+        rms = np.sqrt((diff ** 2).mean(axis=0)) * 1e3
+    for i, a in enumerate(AXES):
+        out[f"rms_{a}_mm"] = float(rms[i])
+    out["rms_total_mm"] = float(np.sqrt((rms ** 2).sum()))
+    return out
+
+
+def nominal_trajectory(result, run) -> dict:
+    """The metrics of a nominal run, and its trajectory (for the others' RMS)."""
+    out = trajectory_metrics(result, run)
+    out["trajectory_t"] = result.log.t.tolist()
+    out["trajectory_p_CO"] = result.log.p_CO.tolist()
+    out["features_px"] = result.log.pixels.tolist()
+    return out
+
+
+@dataclass
+class RobustnessStudy:
+    """The study's inputs and, once run, its records and per law and level summary."""
+
+    scenario: Scenario
+    laws: list[str]
+    errors_percent: list[float]
+    trials: int
+    seed: int
+    unavailable: list[str] = field(default_factory=list)
+    records: list[dict] = field(default_factory=list)
+    nominal: dict = field(default_factory=dict)
+    rows: list[dict] = field(default_factory=list)
+    wall_time: float = 0.0
+    executor: str = ""
+
+    def law_scenario(self, law: str) -> Scenario:
+        return scenario_with(self.scenario, **{"controller.law": law}) if law != self.scenario.controller.law \
+            else self.scenario
+
+    def runs(self) -> list[Run]:
+        """Every non-nominal run (law x level > 0 x trial), their metrics against the nominal runs."""
+        signs = trial_signs(self.trials, self.seed)
+        runs = []
+        for law in self.laws:
+            nominal = self.nominal[law]
+            metrics = functools.partial(trajectory_metrics, nominal=(np.asarray(nominal["trajectory_t"]),
+                                                                     np.asarray(nominal["trajectory_p_CO"])))
+            for eps_percent in self.errors_percent:
+                if eps_percent == 0:
+                    continue
+                for j in range(self.trials):
+                    overrides = {"controller.law": law, **calibration_overrides(self.scenario, eps_percent / 100, signs[j])}
+                    runs.append(Run(key=f"{law}/{eps_percent:g}/{j}", scenario=self.scenario, overrides=overrides,
+                                    params={"law": law, "error_percent": eps_percent, "trial": j,
+                                            "signs": "".join("+" if s > 0 else "-" for s in signs[j])},
+                                    metrics=metrics))
+        return runs
+
+    def summarize(self) -> None:
+        by = {}
+        for record in self.records:
+            by.setdefault((record["param.law"], record["param.error_percent"]), []).append(record)
+        rows = []
+        for law in self.laws:
+            for eps in self.errors_percent:
+                sel = by.get((law, eps), [])
+                row = {"law": law, "error_percent": eps, "trials": len(sel),
+                       "converged_rate": sum(r["verdict"] == "converged" for r in sel) / max(len(sel), 1)}
+                for name in [f"steady_{a}_mm" for a in AXES] + [f"rms_{a}_mm" for a in AXES] + \
+                        ["rms_total_mm", "final_image_error_px"]:
+                    values = [r.get(f"metric.{name}") for r in sel]
+                    values = [v for v in values if v is not None and math.isfinite(v)]
+                    row[name] = float(np.mean(values)) if values else float("nan")
+                row["failed"] = sum(bool(r.get("error")) for r in sel)
+                rows.append(row)
+        self.rows = rows
+
+
+def run_robustness(scenario: Scenario, laws, errors_percent, trials: int, seed: int, executor=None, progress=True,
+                   laws_requested: bool = False) -> RobustnessStudy:
+    """Run the study (nominal runs first, in this process; then the rest on ``executor``)."""
+    from drake_vs.studies import LocalPool, run_sweep
+
+    laws, unavailable = check_laws(scenario, laws, laws_requested)
+    errors = sorted(set(float(e) for e in errors_percent))
+    if 0.0 not in errors:
+        errors = [0.0] + errors
+    study = RobustnessStudy(scenario, laws, errors, trials, seed, unavailable)
+    nominal_runs = [Run(key=f"{law}/0/0", scenario=scenario, overrides={"controller.law": law},
+                        params={"law": law, "error_percent": 0.0, "trial": 0, "signs": ""}, metrics=nominal_trajectory)
+                    for law in laws]
+    nominal = run_sweep(nominal_runs, LocalPool(1), progress=False)
+    for law, record in zip(laws, nominal.records):
+        if record.get("error"):
+            raise ScenarioError(f"{scenario.source}: the nominal run of law {law} failed: {record['error']}")
+        study.nominal[law] = {name: record.pop(f"metric.{name}")
+                              for name in ("trajectory_t", "trajectory_p_CO", "features_px")}
+    outcome = run_sweep(study.runs(), executor if executor is not None else LocalPool(), progress=progress,
+                        desc="robustness")
+    study.records = list(nominal.records) + outcome.records
+    study.wall_time = nominal.wall_time + outcome.wall_time
+    study.executor = outcome.executor
+    study.summarize()
+    return study
+
+
+# ----------------------------------------------------------------------- outputs
+
+
+_HEADER = ("| error (%) | converged | steady x (mm) | steady y (mm) | steady z (mm) | RMS x (mm) | RMS y (mm) | "
+           "RMS z (mm) | RMS total (mm) | final image error (px) |")
+
+
+def robustness_markdown(study: RobustnessStudy) -> str:
+    s = study.scenario
+    lines = [f"# Robustness to calibration errors: `{s.name}`", "",
+             f"All four intrinsics believed as (1 + s_i eps) times the true ones, signs s_i drawn per trial "
+             f"(seed {study.seed}); {study.trials} trials per level, eps = 0 the nominal run.  Steady-state error: "
+             "|p_CO(final) - p_CO*| per axis of the camera frame; RMS: p_CO against the nominal run over the "
+             "trajectory; total RMS = sqrt(sum of the squared axis RMS) (the seed's Table 6.1 convention).", ""]
+    if study.unavailable:
+        lines += [f"Not run: {', '.join(study.unavailable)} (not a `controller.law` of this build).", ""]
+    for law in study.laws:
+        lines += [f"## {law.upper()}", "", _HEADER, "|" + "---|" * 10]
+        for row in (r for r in study.rows if r["law"] == law):
+            lines.append(f"| {row['error_percent']:g} | {100 * row['converged_rate']:.0f}% ({row['trials']}) | "
+                         + " | ".join(_num(row[k]) for k in ("steady_x_mm", "steady_y_mm", "steady_z_mm", "rms_x_mm",
+                                                              "rms_y_mm", "rms_z_mm", "rms_total_mm",
+                                                              "final_image_error_px")) + " |")
+        lines.append("")
+    lines += [f"{len(study.records)} runs in {study.wall_time:.1f} s ({study.executor}).", ""]
+    lines += ["## What the study shows", ""] + findings(study)
+    return "\n".join(lines) + "\n"
+
+
+def findings(study: RobustnessStudy) -> list[str]:
+    """Plain statements read off the table (not forced: what the numbers say)."""
+    out = []
+    for law in study.laws:
+        rows = [r for r in study.rows if r["law"] == law]
+        nominal = rows[0]
+        steady = lambda r: math.sqrt(sum(r[f"steady_{a}_mm"] ** 2 for a in AXES))  # noqa: E731
+        worst = max(rows, key=lambda r: steady(r) if math.isfinite(steady(r)) else -1)
+        upto40 = [r for r in rows if r["error_percent"] <= 40]
+        out.append(f"- {law}: steady-state position error {steady(nominal):.3g} mm nominal, at most "
+                   f"{max(steady(r) for r in upto40):.3g} mm up to 40 %, {steady(rows[-1]):.3g} mm at "
+                   f"{rows[-1]['error_percent']:g} % (worst {worst['error_percent']:g} %); convergence "
+                   f"{', '.join(f'{r['error_percent']:g}%: {100 * r['converged_rate']:.0f}%' for r in rows)}; "
+                   f"final image error {rows[-1]['final_image_error_px']:.3g} px at {rows[-1]['error_percent']:g} %.")
+    return out
+
+
+def _num(value) -> str:
+    return "-" if value is None or not math.isfinite(value) else f"{value:.3g}"
+
+
+def write_robustness(study: RobustnessStudy, out: Path) -> list[Path]:
+    import csv
+
+    from drake_vs.strict_json import write_json
+
+    out = Path(out)
+    (out / "robustness.md").write_text(robustness_markdown(study))
+    columns = list(study.rows[0])
+    with open(out / "robustness.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(study.rows)
+    write_json(out / "robustness.json", {
+        "scenario": study.scenario.name, "laws": study.laws, "not_run": study.unavailable,
+        "errors_percent": study.errors_percent, "trials": study.trials, "seed": study.seed,
+        "error_model": "fx, fy, cx, cy believed as (1 + s_i eps) x true, signs per trial",
+        "wall_time_s": study.wall_time, "executor": study.executor, "summary": study.rows,
+        "runs": study.records})
+    plot_robustness(study, out / "robustness.png")
+    return [out / "robustness.md", out / "robustness.csv", out / "robustness.json", out / "robustness.png"]
+
+
+def plot_robustness(study: RobustnessStudy, path: Path) -> None:
+    """Left: steady-state error and total RMS against eps per law.  Right (the seed's Fig. 6.14
+    view): the nominal run's image trajectories (true pixels) and the same Cartesian motion as a
+    camera believed off by eps = 5, 10, 20 % would draw it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(13, 5))
+    for law in study.laws:
+        rows = [r for r in study.rows if r["law"] == law]
+        eps = [r["error_percent"] for r in rows]
+        steady = [math.sqrt(sum(r[f"steady_{x}_mm"] ** 2 for x in AXES)) for r in rows]
+        line, = a.plot(eps, steady, "o-", label=f"{law}: steady-state |error|")
+        a.plot(eps, [r["rms_total_mm"] for r in rows], "s--", color=line.get_color(), label=f"{law}: total RMS vs nominal")
+    a.set_xlabel("calibration error eps (%)")
+    a.set_ylabel("mm")
+    a.set_yscale("symlog", linthresh=1e-3)
+    a.grid(alpha=0.3)
+    a.legend(fontsize=8)
+    a.set_title(f"{study.scenario.name}: {study.trials} trials per level")
+    law = study.laws[0]
+    px = np.asarray(study.nominal[law]["features_px"])
+    K = make_intrinsics(study.scenario)
+    n = px.shape[1] // 2
+    xy = K.pixel_to_normalized(px.reshape(-1, 2)) if hasattr(K, "pixel_to_normalized") else None
+    styles = {0: ("k", "-", "true camera (eps = 0)"), 5: ("tab:blue", "--", "eps = 5 %"),
+              10: ("tab:orange", "--", "eps = 10 %"), 20: ("tab:red", "--", "eps = 20 %")}
+    signs = trial_signs(max(study.trials, 1), study.seed)[0]
+    for eps, (colour, style, label) in styles.items():
+        if xy is None:
+            break
+        scenario = scenario_with(study.scenario, **calibration_overrides(study.scenario, eps / 100, signs))
+        from drake_vs.scenario import believed_intrinsics
+
+        Kb = believed_intrinsics(scenario)
+        uv = Kb.normalized_to_pixel(xy).reshape(-1, n, 2)
+        for i in range(n):
+            b.plot(uv[:, i, 0], uv[:, i, 1], color=colour, ls=style, lw=1.2, label=label if i == 0 else None)
+        b.plot(uv[-1, :, 0], uv[-1, :, 1], "o", color=colour, ms=4)
+    b.set_xlim(0, K.width)
+    b.set_ylim(K.height, 0)
+    b.set_aspect("equal")
+    b.set_xlabel("u (px)")
+    b.set_ylabel("v (px)")
+    b.set_title(f"{law}: nominal motion through believed intrinsics (signs "
+                f"{''.join('+' if s > 0 else '-' for s in signs)})", fontsize=10)
+    b.legend(fontsize=8)
+    b.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
