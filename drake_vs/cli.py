@@ -59,6 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("scenario")
     p.add_argument("--out", type=Path, default=None, help="report folder (default: results/<scenario name>/stability)")
     p.add_argument("--no-sweep", action="store_true", help="skip the region-of-attraction sweep")
+    p.add_argument("--no-certificate", action="store_true", help="skip the certified region of attraction")
     p.add_argument("--rolls", type=_whole(1, 361), default=13,
                    help="grid: rotations about the optical axis from 0 to 180 deg (1 to 361)")
     p.add_argument("--depths", type=_whole(1, 101), default=7, help="grid: initial/desired depth ratios from 0.6 to 1.8 (1 to 101)")
@@ -230,7 +231,7 @@ def _analyze(args) -> int:
                                 "--samples or the number of --depth-modes")
     out = results_folder(args.out, scenario.name, "stability")
     progress = CountingStream("region sweep") if on_terminal() and not args.quiet else None
-    report = analyze(scenario, spec, processes=args.processes, progress=progress)
+    report = analyze(scenario, spec, processes=args.processes, progress=progress, certificate=not args.no_certificate)
     written = write_report(report, out)
     written.append(write_stability_page(report, out, written))
     print(report.markdown())

@@ -100,7 +100,8 @@ def _size(path: Path) -> str:
 
 STABILITY_FIGURES = (("eigenvalues.png", "closed-loop eigenvalues at the goal"),
                      ("lyapunov.png", "V = ||e||^2 / 2 and its rate along the run"),
-                     ("region.png", "region of attraction: how each initial pose ended"))
+                     ("region.png", "region of attraction: how each initial pose ended"),
+                     ("certified.png", "certified region of attraction near the goal, over the sampled starts"))
 
 
 def write_stability_page(report, out: Path, written=()) -> Path:

@@ -36,6 +36,8 @@ class StabilityReport:
     lyapunov: LyapunovCheck
     region: SweepResult | None
     arm: object | None = None
+    #: Certified regions of attraction (kinematic IBVS scenarios): {depth mode: CertifiedRegion}.
+    certified: dict | None = None
 
     def to_json_dict(self) -> dict:
         out: dict = {
@@ -54,6 +56,8 @@ class StabilityReport:
             out["sampled_linearization"] = _sampled_json(self.sampled)
         if self.region is not None:
             out["region_of_attraction"] = self.region.to_json_dict()
+        if self.certified:
+            out["certified_region_of_attraction"] = {mode: c.to_json_dict() for mode, c in self.certified.items()}
         return out
 
     def markdown(self) -> str:
@@ -74,6 +78,8 @@ class StabilityReport:
         lines += _lyapunov_markdown(self.lyapunov, self.run.summary)
         if self.region is not None:
             lines += _region_markdown(self.region)
+        if self.certified:
+            lines += _certified_markdown(self.certified, self.region)
         return "\n".join(lines) + "\n"
 
 
@@ -231,9 +237,81 @@ def _region_markdown(rg: SweepResult) -> list[str]:
     return lines
 
 
+@dataclass
+class CertifiedRegion:
+    """A depth mode's certificate (or why there is none) and how the sampled sweep's starts of
+    that mode fall against it."""
+
+    depth_mode: str
+    certificate: object | None
+    agreement: object | None
+    failure: str = ""
+
+    def to_json_dict(self) -> dict:
+        if self.certificate is None:
+            return {"depth_mode": self.depth_mode, "certified": False, "why_not": self.failure}
+        out = {"certified": True, **self.certificate.to_json_dict()}
+        if self.agreement is not None:
+            out["sampled_sweep"] = self.agreement.to_json_dict()
+        return out
+
+
+def certify_scenario(scenario: Scenario, modes, region: SweepResult | None = None) -> dict:
+    """The certified region of attraction of the continuous IBVS loop near the goal for each depth
+    mode (:func:`drake_vs.analysis.certificate.certify_region`, with the scenario's gain, target,
+    goal, intrinsics and image margin), and each sampled sweep start of that mode checked
+    against it (every start inside must have converged)."""
+    from drake_vs.analysis.certificate import agreement_with_sweep, certify_region
+    from drake_vs.analysis.region import perturbed_X_CO
+    from drake_vs.scenario import derive_geometry, make_intrinsics, target_points
+
+    geometry = derive_geometry(scenario)
+    out = {}
+    for mode in modes:
+        try:
+            cert = certify_region(target_points(scenario), geometry.X_CO_desired, scenario.controller.gain, mode,
+                                  scenario.controller.constant_depth, intrinsics=make_intrinsics(scenario),
+                                  image_margin=scenario.simulation.image_margin)
+        except (ValueError, RuntimeError, ArithmeticError) as error:
+            out[mode] = CertifiedRegion(mode, None, None, str(error).splitlines()[0][:300])
+            continue
+        agreement = None
+        if region is not None:
+            rows = [r for r in region.records if r.depth_mode == mode]
+            agreement = agreement_with_sweep(cert, [perturbed_X_CO(geometry.X_CO_desired, r.perturbation) for r in rows],
+                                             [r.run_class for r in rows])
+        out[mode] = CertifiedRegion(mode, cert, agreement)
+    return out
+
+
+def _certified_markdown(certified: dict, region: SweepResult | None) -> list[str]:
+    lines = ["", "## Certified region of attraction beside the sampled one", "",
+             "The continuous IBVS loop near the goal: V = x^T P x decreases on {V <= rho} (an SOS proof for the "
+             "degree-3 Taylor model, checked on dense samples of the true loop; docs/certificate.md).  The sampled "
+             "column is the region sweep above.", "",
+             "| depth mode | sampled: converged | certified: roll about the optical axis | certified: depth ratio "
+             "| sweep starts inside | inside and converged |", "|---|---|---|---|---|---|"]
+    for mode, c in certified.items():
+        sampled = f"{100 * region.fraction_converged(mode):.1f}%" if region is not None else "-"
+        if c.certificate is None:
+            lines.append(f"| {mode} | {sampled} | none ({c.failure}) | - | - | - |")
+            continue
+        lo, hi = c.certificate.depth_ratio_interval
+        a = c.agreement
+        lines.append(f"| {mode} | {sampled} | <= {c.certificate.max_roll_deg:.1f} deg | [{lo:.3f}, {hi:.3f}] | "
+                     + (f"{a.inside} of {a.total} | {a.inside_converged}" + ("" if a.consistent else
+                                                                               f" (NOT: runs {a.inside_failed})")
+                        if a is not None else "- | -") + " |")
+    for c in certified.values():
+        if c.certificate is not None:
+            lines += [""] + c.certificate.markdown(c.agreement).rstrip("\n").splitlines()
+    return lines
+
+
 def analyze(scenario: Scenario, sweep: SweepSpec | None = SweepSpec(), processes: int | None = None,
-            progress=None) -> StabilityReport:
-    """The stability report of a scenario (a sweep only for kinematic scenarios)."""
+            progress=None, certificate: bool = True) -> StabilityReport:
+    """The stability report of a scenario (a sweep, and the certified region of attraction of the
+    IBVS law near the goal, only for kinematic scenarios)."""
     params = ibvs_parameters(scenario)
     if scenario.robot is not None:
         loop = build_loop(scenario)
@@ -250,7 +328,11 @@ def analyze(scenario: Scenario, sweep: SweepSpec | None = SweepSpec(), processes
     run = simulate(scenario)
     lyapunov = lyapunov_along_run(run.log, params.sampled)
     region = run_sweep(scenario, sweep, processes=processes, progress=progress) if sweep is not None else None
-    return StabilityReport(scenario, local, continuous, sampled, run, lyapunov, region)
+    certified = None
+    if certificate and getattr(scenario.controller, "law", "ibvs") == "ibvs":
+        certified = certify_scenario(scenario, sweep.depth_modes if sweep is not None else (params.depth_mode.value,),
+                                     region)
+    return StabilityReport(scenario, local, continuous, sampled, run, lyapunov, region, certified=certified)
 
 
 def write_report(report: StabilityReport, out: Path) -> list[Path]:
@@ -265,6 +347,13 @@ def write_report(report: StabilityReport, out: Path) -> list[Path]:
     if report.region is not None:
         plot_region(report.region, out / "region.png", title=f"{report.scenario.name}: region of attraction")
         written.append(out / "region.png")
+    certificates = [c.certificate for c in (report.certified or {}).values() if c.certificate is not None]
+    if certificates:
+        from drake_vs.analysis.certificate_plot import plot_certified_region
+
+        plot_certified_region(certificates, out / "certified.png", sweep=report.region,
+                              title=f"{report.scenario.name}: certified region (line) and sampled starts")
+        written.append(out / "certified.png")
     return written
 
 
