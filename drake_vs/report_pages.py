@@ -131,6 +131,21 @@ def write_stability_page(report, out: Path, written=()) -> Path:
         rows = [[mode, f"{100 * region.fraction_converged(mode):.1f}%",
                  ", ".join(f"{k} {v}" for k, v in region.counts(mode).items())] for mode in region.spec.depth_modes]
         section.table(["depth mode", "converged", "classes"], rows)
+    certified = data.get("certified_region_of_attraction")
+    if certified:
+        rows = []
+        for mode, c in certified.items():
+            if not c["certified"]:
+                rows.append([mode, "none: " + c["why_not"], "-", "-"])
+                continue
+            lo, hi = c["depth_ratio_interval"]
+            sweep = c.get("sampled_sweep")
+            rows.append([mode, f"<= {c['max_roll_deg']:.1f} deg", f"[{lo:.3f}, {hi:.3f}]",
+                         f"{sweep['inside']} of {sweep['total']} inside, {sweep['inside_converged']} converged"
+                         if sweep else "-"])
+        page.section("Certified region of attraction", "an SOS-certified Lyapunov sublevel set of the continuous "
+                     "IBVS loop near the goal, checked on samples of the true loop").table(
+            ["depth mode", "roll about the optical axis", "depth ratio", "sampled starts"], rows)
     figures = [(out / name, caption) for name, caption in STABILITY_FIGURES if (out / name).exists()]
     if figures:
         section = page.section("Figures")

@@ -8,14 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from headless_chromium import dump_dom, screenshot, visible_text
 
 from drake_vs.cli import main
 from drake_vs.html_page import Page, format_value
 from drake_vs.outputs import write_results
 from drake_vs.scenario import load_scenario, scenario_with
 from drake_vs.simulation import simulate
-
-from headless_chromium import dump_dom, screenshot, visible_text
 
 EXTERNAL = re.compile(r'<(script|link|img|iframe)[^>]+(src|href)="(https?:)?//', re.I)
 
@@ -90,5 +89,7 @@ def test_analyze_writes_its_page(tmp_path, capsys):
     text = visible_text(html)
     assert "Local conditions at the goal" in text and report["local"]["verdict"] in text
     assert format_value(report["continuous_linearization"]["slowest_time_constant_s"]) in text
-    assert html.count("data:image/png;base64,") == 2  # eigenvalues.png, lyapunov.png
+    assert html.count("data:image/png;base64,") == 3  # eigenvalues.png, lyapunov.png, certified.png
+    certified = report["certified_region_of_attraction"]["current"]
+    assert "Certified region of attraction" in text and f"<= {certified['max_roll_deg']:.1f} deg" in text
     assert np.isfinite(report["continuous_linearization"]["slowest_time_constant_s"])
