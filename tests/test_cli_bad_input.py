@@ -157,7 +157,7 @@ def test_analyze_states_what_a_singular_goal_forbids(tmp_path, capsys, points):
     assert main(["analyze", str(path), "--out", str(out), "--rolls", "3", "--depths", "2"]) == 0
     report = json.loads((out / "stability.json").read_text())
     skipped = report["not_analysed"]
-    assert set(skipped) == {"continuous_linearization", "sampled_linearization"}
+    assert set(skipped) == {"continuous_linearization", "sampled_linearization", "certified_region_of_attraction"}
     assert all("rank 5 < 6" in reason for reason in skipped.values())
     assert "continuous_linearization" not in report and report["local"]["rank"] == 5
     assert "## Not analysed" in (out / "stability.md").read_text() and not (out / "eigenvalues.png").exists()
