@@ -20,7 +20,8 @@ believed intrinsics.
 * RMS per axis (mm) over the trajectory of ``p_CO`` against the nominal run's (the shorter run
   held at its end), and the total RMS ``sqrt(rms_x^2 + rms_y^2 + rms_z^2)`` (the convention of
   the seed's Table 6.1);
-* final image error (px): the mean distance of the points from their desired pixels.
+* final image error (px): the mean distance of the points, as the true camera sees them at the
+  end, from where it sees them at the goal (computed from the poses, so for any law).
 
 The laws are ``controller.law`` values (an override per run): a law the scenario schema does not
 know is refused before any run.
@@ -36,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_vs.scenario import Scenario, ScenarioError, make_intrinsics, scenario_with
+from drake_vs.se3 import pose_vector_from_rigid_transform
 from drake_vs.studies.runs import Run
 
 DEFAULT_ERRORS_PERCENT = (0.0, 5.0, 10.0, 20.0, 40.0, 80.0)
@@ -82,6 +84,17 @@ def _held(t, values, horizon):
     return values[idx]
 
 
+def true_pixels(pose_CO, p_OP, intrinsics) -> np.ndarray:
+    """(K, 2N) pixels of the target points seen by the true camera from the poses ``pose_CO``
+    (K, 7) of the target in the camera (from the poses, not the law's features: any law)."""
+    from drake_vs.se3 import rotation_matrix_from_quaternion
+
+    pose_CO = np.atleast_2d(pose_CO)
+    p_CP = np.einsum("kij,nj->kni", rotation_matrix_from_quaternion(pose_CO[:, :4]), p_OP) + pose_CO[:, None, 4:]
+    xy = p_CP[:, :, :2] / p_CP[:, :, 2:]
+    return intrinsics.normalized_to_pixel(xy.reshape(-1, 2)).reshape(len(pose_CO), -1)
+
+
 def trajectory_metrics(result, run, nominal=None) -> dict:
     """The study's metrics of one run (see the module docstring); ``nominal`` = (t, p_CO) of the
     law's nominal run, or None (the nominal run itself)."""
@@ -89,8 +102,9 @@ def trajectory_metrics(result, run, nominal=None) -> dict:
     p_CO = log.p_CO
     goal = loop.geometry.X_CO_desired.translation()
     out = {f"steady_{a}_mm": float(abs(p_CO[-1, i] - goal[i]) * 1e3) for i, a in enumerate(AXES)}
-    desired_px = loop.believed_intrinsics.normalized_to_pixel(loop.desired_features.reshape(-1, 2))
-    final_px = log.pixels[-1].reshape(-1, 2)
+    desired_px = true_pixels(pose_vector_from_rigid_transform(loop.geometry.X_CO_desired), log.p_OP,
+                             loop.intrinsics).reshape(-1, 2)
+    final_px = true_pixels(log.pose_CO[-1], log.p_OP, loop.intrinsics).reshape(-1, 2)
     out["final_image_error_px"] = float(np.linalg.norm(final_px - desired_px, axis=1).mean())
     if nominal is None:
         rms = np.zeros(3)
@@ -110,7 +124,7 @@ def nominal_trajectory(result, run) -> dict:
     out = trajectory_metrics(result, run)
     out["trajectory_t"] = result.log.t.tolist()
     out["trajectory_p_CO"] = result.log.p_CO.tolist()
-    out["features_px"] = result.log.pixels.tolist()
+    out["features_px"] = true_pixels(result.log.pose_CO, result.log.p_OP, result.loop.intrinsics).tolist()
     return out
 
 
