@@ -9,6 +9,8 @@
                                                  every servo law from the same start: compare.json/.md/.png
     drake-vs plan SCENARIO_OR_DEMOS [--out DIR]  plan from demonstrations: plan.csv, plan.json, plan.png
     drake-vs list                                list the shipped scenarios
+    drake-vs sweep SPEC.yaml [--out DIR]         a sweep spec: sweep.parquet, sweep.json, sweep.png
+    drake-vs study robustness SCENARIO           robustness to calibration errors (robustness.md, .csv, .json, .png)
 
 A SCENARIO is a YAML file or the name of a shipped scenario.
 """
@@ -59,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("scenario")
     p.add_argument("--out", type=Path, default=None, help="report folder (default: results/<scenario name>/stability)")
     p.add_argument("--no-sweep", action="store_true", help="skip the region-of-attraction sweep")
+    p.add_argument("--no-certificate", action="store_true", help="skip the certified region of attraction")
     p.add_argument("--rolls", type=_whole(1, 361), default=13,
                    help="grid: rotations about the optical axis from 0 to 180 deg (1 to 361)")
     p.add_argument("--depths", type=_whole(1, 101), default=7, help="grid: initial/desired depth ratios from 0.6 to 1.8 (1 to 101)")
@@ -89,6 +92,10 @@ def main(argv: list[str] | None = None) -> int:
                         "planning parameters")
     p.add_argument("--out", type=Path, default=None, help="plan folder (default: results/<name>/plan)")
     p.add_argument("--no-plot", action="store_true", help="skip plan.png")
+
+    from drake_vs.studies.commands import add_parsers as add_study_parsers
+
+    add_study_parsers(sub)  # sweep, study (drake_vs/studies/commands.py)
 
     args = parser.parse_args(argv)
     try:
@@ -243,7 +250,7 @@ def _analyze(args) -> int:
                                 "--samples or the number of --depth-modes")
     out = results_folder(args.out, scenario.name, "stability")
     progress = CountingStream("region sweep") if on_terminal() and not args.quiet else None
-    report = analyze(scenario, spec, processes=args.processes, progress=progress)
+    report = analyze(scenario, spec, processes=args.processes, progress=progress, certificate=not args.no_certificate)
     written = write_report(report, out)
     written.append(write_stability_page(report, out, written))
     print(report.markdown())
@@ -317,6 +324,15 @@ def _plan(args) -> int:
 
 
 _COMMANDS = {"analyze": _analyze, "compare": _compare, "plan": _plan, "simulate": _simulate, "graph": _graph, "diagrams": _diagrams, "list": _list}
+
+
+def _study_command(args) -> int:
+    from drake_vs.studies.commands import COMMANDS
+
+    return COMMANDS[args.command](args)
+
+
+_COMMANDS.update(dict.fromkeys(("sweep", "study"), _study_command))
 
 if __name__ == "__main__":
     sys.exit(main())
