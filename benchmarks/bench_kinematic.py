@@ -2,7 +2,8 @@
 
 Run:  python benchmarks/bench_kinematic.py [--repeat 5] [--json out.json]
 
-Times only ``Simulator.AdvanceTo`` (not import, scenario loading or diagram build), as the
+Each case runs with the compiled kernels (when built) and on the pure-Python path
+(``drake_vs.kernels.python_only``), interleaved.  Times only ``Simulator.AdvanceTo`` (not import, scenario loading or diagram build), as the
 best of ``--repeat`` runs on one core.  Early stopping is disabled (stop tolerance 0) so
 every run covers the full duration.  Also reports the fixed per-sample cost of the Drake
 event machinery with trivial Python systems (same number of events and loggers), to show how
@@ -12,6 +13,7 @@ much of a sample is framework overhead and how much is the IBVS numerics.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import time
 
@@ -20,8 +22,12 @@ from drake_vs import load_scenario, scenario_with
 from _timing import best_run, pin_to_one_core
 
 
-def time_run(scenario, repeat: int) -> tuple[float, int]:
-    best, steps, _ = best_run(scenario, scenario.simulation.duration, repeat)
+def time_run(scenario, repeat: int, python: bool = False) -> tuple[float, int]:
+    """Best wall time and steps; ``python``: the systems built on the pure-Python path."""
+    from drake_vs import kernels
+
+    with kernels.python_only() if python else contextlib.nullcontext():
+        best, steps, _ = best_run(scenario, scenario.simulation.duration, repeat)
     return best, steps
 
 
@@ -89,16 +95,23 @@ def main() -> None:
     args = parser.parse_args()
     pin_to_one_core()
     rows = []
-    print(f"{'case':62s} {'wall ms':>8s} {'ms/sim s':>9s} {'us/sample':>10s} {'steps':>6s}")
+    from drake_vs import kernels
+
+    print(f"compiled kernels: {'active' if kernels.active() else 'NOT active (pure Python)'}")
+    print(f"{'case':62s} {'wall ms':>8s} {'ms/sim s':>9s} {'us/sample':>10s} {'steps':>6s} {'python us/sample':>17s}")
     for label, name, overrides in CASES:
         s = scenario_with(load_scenario(name), **{"simulation.duration": args.duration,
                                                   "simulation.stop_tolerance": 0.0, **overrides})
         wall, steps = time_run(s, args.repeat)
+        python_wall, _ = time_run(s, args.repeat, python=True)
         samples = round(args.duration / s.controller.period) + 1 if s.controller.period > 0 else None
         per_sample = wall / samples * 1e6 if samples else float("nan")
+        python_per_sample = python_wall / samples * 1e6 if samples else float("nan")
         rows.append(dict(case=label, wall_s=wall, ms_per_simulated_s=wall / args.duration * 1e3,
-                         us_per_sample=per_sample, steps=steps))
-        print(f"{label:62s} {wall * 1e3:8.1f} {wall / args.duration * 1e3:9.2f} {per_sample:10.1f} {steps:6d}")
+                         us_per_sample=per_sample, steps=steps, python_wall_s=python_wall,
+                         python_us_per_sample=python_per_sample))
+        print(f"{label:62s} {wall * 1e3:8.1f} {wall / args.duration * 1e3:9.2f} {per_sample:10.1f} {steps:6d} "
+              f"{python_per_sample:17.1f}")
     floor = framework_overhead(args.duration, 0.04, args.repeat)
     print(f"{'Drake event floor (2 periodic Python updates, 4 loggers)':62s} {'':8s} {'':9s} {floor * 1e6:10.1f}")
     if args.json:

@@ -14,11 +14,10 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
-from conftest import expm_twist, random_rotation
 from drake_vs import kernels
 from drake_vs.control_law import DepthMode, PseudoInverse, ibvs_twist, pseudo_inverse_apply, saturate_twist
-from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.interaction import interaction_matrix_from_features
+from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.se3 import (
     compose_pose_with_increment,
     pose_vector_from_rigid_transform,
@@ -27,6 +26,8 @@ from drake_vs.se3 import (
 )
 from drake_vs.systems import FreeCamera, IbvsController, PointCamera
 from drake_vs.systems.ibvs_controller import IbvsParameters
+
+from conftest import expm_twist, random_rotation
 
 native = kernels.native
 pytestmark = pytest.mark.skipif(native is None, reason="compiled kernels not built or disabled")
@@ -339,9 +340,36 @@ def test_held_pose_agrees_with_free_camera(rng):
         camera.camera_twist_input.FixValue(context, twist)
         expected = camera.camera_pose_output.Eval(context)
         got = native.held_pose_at(held, twist, t)
+        into = np.full(7, np.nan)
+        native.held_pose_at_into(held, twist, t, into)
+        np.testing.assert_array_equal(into, got)
         if t == t_k:
             np.testing.assert_array_equal(got, held[:7])  # unchanged, as FreeCamera returns it
         assert rel(got, expected) < 1e-12, (trial, got, expected)
+
+
+def test_free_camera_hold_compiled_agrees_with_python(rng):
+    """FreeCamera's hold output and update, compiled and in Python, over a few held samples."""
+    period, pose0 = 0.04, random_pose_vector(rng, scale_norm=False)
+    compiled = FreeCamera(pose0, hold_period=period)
+    with kernels.python_only():
+        python = FreeCamera(pose0, hold_period=period)
+    assert compiled._held_pose_at is not None and python._held_pose_at is None
+    contexts = [system.CreateDefaultContext() for system in (compiled, python)]
+    for k in range(20):
+        twist = rng.normal(size=6) * rng.choice([1e-9, 0.1, 1.0])
+        t = k * period + rng.uniform(0, period) * (k % 3 > 0)  # some at the sample instant
+        poses = []
+        for system, context in zip((compiled, python), contexts):
+            system.camera_twist_input.FixValue(context, twist)
+            context.SetTime(t)
+            poses.append(system.camera_pose_output.Eval(context).copy())
+            context.SetTime((k + 1) * period)
+            state = system.EvalUniquePeriodicDiscreteUpdate(context)
+            context.SetDiscreteState(state.get_vector(0).get_value())
+        assert rel(poses[0], poses[1]) < 1e-12, k
+    np.testing.assert_allclose(contexts[0].get_discrete_state_vector().get_value(),
+                               contexts[1].get_discrete_state_vector().get_value(), rtol=0, atol=1e-12)
 
 
 # ------------------------------------------------------------------ stop check (StopMonitor._judge)
@@ -385,6 +413,8 @@ def test_stop_check_agrees_with_the_monitor_rules(rng):
         ibvs, stop_on_loss = bool(trial % 2), bool(trial % 3 == 0)
         check = native.StopCheck(n, tol, max_depth, factor2, ibvs, stop_on_loss, 1e8)
         code = check.check(s, s_star, Z, visible, twist, condition)[0]
+        unbounded = native.StopCheck(n, tol, np.inf, factor2, ibvs, stop_on_loss, 1e8)
+        assert unbounded.check(s, s_star, Z, visible, twist, condition, max_depth)[0] == code  # per-call bound
         assert code == reference_stop_code(s, s_star, Z, visible, twist, condition, tol, max_depth, factor2,
                                            ibvs, stop_on_loss), trial
         seen.add(code)
@@ -418,3 +448,47 @@ def test_python_only_context():
         with pytest.raises(RuntimeError, match="not active"):
             kernels.ibvs_law(4, PARAMETER_CASES[0])
     assert kernels.active() is native
+
+
+# ------------------------------------------------------------------ whole runs: the systems wired to the kernels
+
+FREE_CAMERA_VARIANTS = [
+    ("tutorial4pts", {"controller.depth": "desired"}),
+    ("tutorial4pts", {"controller.period": 0.0}),
+    ("tutorial4pts", {"simulation.camera_motion": "integrate"}),
+    ("rot90z", {"controller.pseudo_inverse": "damped", "controller.damping": 0.01}),
+]
+
+
+def free_camera_runs():
+    from drake_vs.scenario import load_scenario, shipped_scenario_names
+
+    runs = [(name, {}) for name in shipped_scenario_names() if load_scenario(name).robot is None]
+    return runs + FREE_CAMERA_VARIANTS
+
+
+@pytest.mark.parametrize("name, changes", free_camera_runs(),
+                         ids=lambda v: v if isinstance(v, str) else ",".join(f"{k}={x}" for k, x in v.items()))
+def test_whole_runs_agree_with_the_python_path(name, changes):
+    """Each free-camera scenario run with the kernels (PointCamera, FreeCamera's hold, RunJudge)
+    and with the pure-Python systems: every logged column within 1e-12, the same verdict."""
+    from drake_vs.scenario import load_scenario, scenario_with
+    from drake_vs.simulation import simulate
+
+    scenario = scenario_with(load_scenario(name), **changes)
+    compiled = simulate(scenario)
+    with kernels.python_only():
+        reference = simulate(scenario)
+    # A continuous law keeps the Python projection (see PointCamera): the judge still compiles.
+    assert (compiled.loop.point_camera._projector is not None) == (scenario.controller.period > 0)
+    assert compiled.loop.judge._stop_check is not None and reference.loop.judge._stop_check is None
+    assert reference.loop.point_camera._projector is None
+    got, expected = compiled.log.columns(), reference.log.columns()
+    assert got.keys() == expected.keys() and len(expected["t"]) > 10
+    for key, values in expected.items():
+        values, other = np.asarray(values, dtype=float), np.asarray(got[key], dtype=float)
+        assert other.shape == values.shape, key
+        np.testing.assert_array_equal(np.isnan(other), np.isnan(values), err_msg=key)
+        assert rel(np.nan_to_num(other), np.nan_to_num(values)) <= 1e-12, key
+    assert compiled.summary.verdict == reference.summary.verdict
+    assert compiled.summary.reason == reference.summary.reason

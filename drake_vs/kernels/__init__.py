@@ -28,10 +28,14 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
     ``.feature_error(s, s_star, Z, feature_valid=None)``: ``s - s*`` with unusable rows zeroed.
     Build it with :func:`ibvs_law`.
 ``StopCheck(num_points, tolerance, max_depth, local_minimum_factor2, check_local_minimum, stop_on_loss, singular_condition)``
-    ``.check(s, s_star, Z, visible, twist, condition) -> (code, error2, twist2, depth_max, deepest, visible_count)``:
-    the visual conditions of ``StopMonitor._judge`` (codes in :data:`STOP_CODES`).
+    ``.check(s, s_star, Z, visible, twist, condition, max_depth=None) -> (code, error2, twist2, depth_max, deepest, visible_count)``:
+    the visual conditions of RunJudge (codes in :data:`STOP_CODES`); ``max_depth`` (m), if
+    given, replaces the constructor's bound for the call.
 ``held_pose_at(held (8,), twist (6,), t) -> pose (7,)``
     FreeCamera's exact hold: the pose at time t (s) of a camera at ``held[:7]`` at ``held[7]``.
+``held_pose_at_into(held, twist, t, out)``
+    the same written into ``out`` (a writable contiguous float64 array of 7, e.g. an output's
+    storage), no allocation.
 ``se3_exp_increment(twist, dt) -> (q (4,), p (3,))``, ``compose_pose_with_increment(pose_WA, q_AB, p_AB)``
     the pieces of the hold (half-angle form, series for the cancelling coefficient).
 ``interaction_matrix(s, Z) -> (2N, 6)``, ``pseudo_inverse_apply(L, e, damped, damping) -> (x, condition)``,

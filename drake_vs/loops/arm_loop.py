@@ -175,8 +175,12 @@ def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, exte
     builder = DiagramBuilder()
 
     arm_plant = add_arm_plant(builder, robot, arm, q0, target)
+    # The compiled projection where the features enter the law at its samples only; the visual
+    # computed torque acts on them every torque period, and its closed loop grows last-bit
+    # differences of the projection to 1e-8 in the torques over a run: Python projection there.
+    compiled = T > 0 and not continuous_torque_law and robot.control != "visual_computed_torque"
     point_camera = add_point_camera(builder, scenario, p_OP, intrinsics, believed, arm_plant.camera_pose,
-                                    arm_plant.target_pose)
+                                    arm_plant.target_pose, compiled=compiled)
     measurement, rendered = ideal_measurement(point_camera), None
     if sensor.rendered:
         rendered, measurement = add_rendered_camera(builder, arm_plant, arm.mount, sensor, target, intrinsics,

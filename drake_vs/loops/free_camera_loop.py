@@ -68,8 +68,9 @@ def build_free_camera_loop(scenario: Scenario, extend=None) -> Loop:
     free_camera = builder.AddNamedSystem(
         "free_camera", FreeCamera(pose_vector_from_rigid_transform(geometry.X_WC_initial), hold_period=hold))
     target_pose = add_target_pose(builder, scenario, geometry)
+    # A continuous law feeds the features to the error-controlled integrator: Python projection.
     point_camera = add_point_camera(builder, scenario, p_OP, intrinsics, believed, free_camera.camera_pose_output,
-                                    target_pose)
+                                    target_pose, compiled=parameters.sampled)
     measurement = ideal_measurement(point_camera)
     goal = add_goal(builder, *desired_measurement(geometry, p_OP, intrinsics, believed))
     controller = add_ibvs_controller(builder, parameters, measurement, goal,

@@ -38,11 +38,14 @@ def add_goal(builder: DiagramBuilder, features: np.ndarray, depths: np.ndarray) 
 
 
 def add_point_camera(builder: DiagramBuilder, scenario: Scenario, p_OP: np.ndarray, intrinsics: CameraIntrinsics,
-                     believed: CameraIntrinsics, camera_pose: OutputPort, target_pose: OutputPort) -> PointCamera:
-    """The ideal pinhole camera of the scenario, fed by the camera and target poses in W."""
+                     believed: CameraIntrinsics, camera_pose: OutputPort, target_pose: OutputPort,
+                     compiled: bool = True) -> PointCamera:
+    """The ideal pinhole camera of the scenario, fed by the camera and target poses in W.
+    ``compiled``: project with the compiled kernel (pass False when an error-controlled
+    integrator sees the features, see PointCamera)."""
     camera = builder.AddNamedSystem("point_camera", PointCamera(
         p_OP, intrinsics, image_margin=scenario.simulation.image_margin,
-        believed_intrinsics=None if believed is intrinsics else believed))
+        believed_intrinsics=None if believed is intrinsics else believed, compiled=compiled))
     builder.Connect(camera_pose, camera.camera_pose_input)
     builder.Connect(target_pose, camera.target_pose_input)
     return camera

@@ -4,6 +4,7 @@ Each system declares named ports in its constructor and keeps the port handles a
 attributes (``system.camera_twist_input`` ...); callers and tests use ports by name.
 """
 
+from drake_vs.systems import _templates  # noqa: F401  (first: cheap template scopes, see there)
 from drake_vs.systems.free_camera import FreeCamera, FreeCamera_
 from drake_vs.systems.ibvs_controller import IbvsController, IbvsController_
 from drake_vs.systems.point_camera import PointCamera, PointCamera_

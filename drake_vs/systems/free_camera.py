@@ -26,6 +26,9 @@ Two propagation methods:
   ``X_WC(t) = X_WC(t_k) exp((t - t_k) twist^)``.  The discrete state ``[q; p; t_k]`` (8) is
   refreshed at every ``k T`` and the output evaluates the exponential at the current time.
   Exact, and far cheaper than integrating.  Not valid for a twist that varies in between.
+  The double-precision system evaluates the hold with the compiled kernel
+  (``drake_vs.kernels`` ``held_pose_at``) when the kernels are active at construction; the
+  Python path (AutoDiffXd, ``DRAKE_VS_KERNELS=python``) is the reference it agrees with.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from drake_vs import kernels
 from drake_vs.se3 import (
     POSE_VECTOR_SIZE,
     TWIST_SIZE,
@@ -76,9 +80,13 @@ def FreeCamera_(T):
                 )
             else:
                 self._state_index = self.DeclareDiscreteState(np.concatenate([self.initial_pose_WC, [0.0]]))
-                self.DeclarePeriodicDiscreteUpdateEvent(hold_period, 0.0, self._update_hold)
+                native = kernels.active() if T is float else None
+                self._held_pose_at = None if native is None else native.held_pose_at_into
+                self.DeclarePeriodicDiscreteUpdateEvent(
+                    hold_period, 0.0, self._update_hold if native is None else self._update_hold_in_place)
                 self.camera_pose_output = self.DeclareVectorOutputPort(
-                    "camera_pose", POSE_VECTOR_SIZE, self._calc_pose_hold,
+                    "camera_pose", POSE_VECTOR_SIZE,
+                    self._calc_pose_hold if native is None else self._calc_pose_hold_kernel,
                     prerequisites_of_calc={self.all_state_ticket(), self.time_ticket(),
                                            self.camera_twist_input.ticket()},
                 )
@@ -120,6 +128,17 @@ def FreeCamera_(T):
             pose = self.camera_pose_output.Eval(context)  # cached: the loggers saw it already
             discrete_state.get_mutable_vector(self._state_index).SetFromVector(
                 np.append(np.asarray(pose), context.get_time()))
+
+        def _calc_pose_hold_kernel(self, context, output):
+            """The same pose from the compiled kernel, written into the output in place."""
+            self._held_pose_at(context.get_discrete_state(self._state_index).get_value(),
+                               self.camera_twist_input.Eval(context), context.get_time(),
+                               output.get_mutable_value())
+
+        def _update_hold_in_place(self, context, discrete_state):
+            held = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+            held[:7] = self.camera_pose_output.Eval(context)
+            held[7] = context.get_time()
 
         # -- helpers for callers
         def set_pose(self, context, pose_WC):

@@ -32,6 +32,13 @@ it is projected as if at ``Z = min_depth`` and flagged not visible, and the run'
 with a verdict.  Use :func:`drake_vs.projection.project_points` for the raising variant.
 
 The projection is computed once per context change, in a cache entry shared by the outputs.
+The double-precision system computes it with the compiled kernel
+(:func:`drake_vs.kernels.point_projector`) when ``compiled`` (the default) and the kernels are
+active at construction; the Python path (AutoDiffXd, ``compiled=False``,
+``DRAKE_VS_KERNELS=python``, :func:`drake_vs.kernels.python_only`) is the reference it agrees
+with to 1e-12 (a few ulps: NumPy's BLAS product rounds differently).  A loop whose
+error-controlled integrator sees the features (a continuous law) passes ``compiled=False``:
+the step-size control turns last-bit differences into 1e-8 differences in the step times.
 """
 
 from __future__ import annotations
@@ -44,6 +51,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from drake_vs import kernels
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.projection import DEFAULT_MIN_DEPTH, project_points_unchecked
 from drake_vs.se3 import POSE_VECTOR_SIZE, relative_rotation_and_position
@@ -55,7 +63,8 @@ def PointCamera_(T):
         """See the module docstring."""
 
         def _construct(self, p_OP, intrinsics: CameraIntrinsics, min_depth=DEFAULT_MIN_DEPTH,
-                       image_margin=0.0, believed_intrinsics: CameraIntrinsics | None = None, converter=None):
+                       image_margin=0.0, believed_intrinsics: CameraIntrinsics | None = None, compiled=True,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter=converter)
             self.p_OP = np.array(p_OP, dtype=float)
             if self.p_OP.ndim != 2 or self.p_OP.shape[1] != 3 or self.p_OP.shape[0] < 1:
@@ -67,8 +76,14 @@ def PointCamera_(T):
             n = self.num_points = self.p_OP.shape[0]
             self.camera_pose_input = self.DeclareVectorInputPort("camera_pose", POSE_VECTOR_SIZE)
             self.target_pose_input = self.DeclareVectorInputPort("target_pose", POSE_VECTOR_SIZE)
+            self.compiled = bool(compiled)
+            self._projector = None
+            if T is float and self.compiled and kernels.active() is not None:
+                self._projector = kernels.point_projector(self.p_OP, intrinsics, self.min_depth, self.image_margin,
+                                                          believed_intrinsics)
+            calc = self._calc_projection_kernel if self._projector is not None else self._calc_projection
             self._projection = self.DeclareCacheEntry(
-                "projection", ValueProducer(allocate=lambda: Value[object](()), calc=self._calc_projection),
+                "projection", ValueProducer(allocate=lambda: Value[object](()), calc=calc),
                 {self.input_port_ticket(self.camera_pose_input.get_index()),
                  self.input_port_ticket(self.target_pose_input.get_index())})
             deps = {self._projection.ticket()}
@@ -97,7 +112,7 @@ def PointCamera_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.p_OP, other.intrinsics, other.min_depth, other.image_margin,
-                            other.believed_intrinsics, converter=converter)
+                            other.believed_intrinsics, other.compiled, converter=converter)
 
         def points_in_camera(self, context):
             """Positions p_CP (N x 3, metres) of the target points in the camera frame."""
@@ -118,6 +133,11 @@ def PointCamera_(T):
             if self.believed_intrinsics is not None:
                 xy = xy @ self._calibration_A_T + self._calibration_b
             value.set_value((xy.reshape(-1), Z, visible))
+
+        def _calc_projection_kernel(self, context, value):
+            """The same cache value from the compiled kernel (float only)."""
+            value.set_value(self._projector.project(self.camera_pose_input.Eval(context),
+                                                    self.target_pose_input.Eval(context)))
 
         def _calc_pixels(self, context, output):
             """True pixels (the believed normalized features through the believed intrinsics)."""

@@ -33,6 +33,10 @@ Inputs: the measurement (``features`` 2N normalized, ``depths`` N m, ``valid`` N
 is invalid), and for an arm its ``robot_state`` ``[q; v]``, the IK's ``ik_stuck_since`` (s,
 NaN when not stuck) and ``ik_scaling`` (alpha), and the ``commanded_position`` q_d (rad).
 Numeric parameter: ``depth_limit`` (m), set per run with :meth:`set_depth_limit`.
+
+With the compiled kernels active at construction, the visual checks run in one kernel call
+(``drake_vs.kernels`` ``StopCheck``, the same rules in the same order); the message of a stop
+is then written by the Python checks, which remain the reference.
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector_, EventStatus, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from drake_vs import kernels
 from drake_vs.control_law import MIN_FEATURES
 from drake_vs.verdicts import Verdict
 
@@ -126,6 +131,9 @@ def RunJudge_(T):
             self._factor2 = (LOCAL_MINIMUM_RATIO * rules.gain) ** 2
             if T is not float:
                 return
+            native = kernels.active()
+            self._stop_check = None if native is None else native.StopCheck(
+                n, rules.tolerance, math.inf, self._factor2, rules.local_minimum, rules.stop_on_loss, SINGULAR_CONDITION)
             if timing.period is None:
                 self.DeclarePerStepPublishEvent(self._judge)
             else:
@@ -177,6 +185,18 @@ def RunJudge_(T):
                     f"differential IK stuck for {t - since:.2f} s (twist scaled by {alpha:.2g}): {why}")
 
         def _judge_visual(self, context):
+            if self._stop_check is not None:
+                code = self._stop_check.check(
+                    self.features_input.Eval(context), self.desired_features_input.Eval(context),
+                    self.depths_input.Eval(context), self.valid_input.Eval(context),
+                    self.camera_twist_input.Eval(context), self.interaction_condition_input.Eval(context)[0],
+                    self.depth_limit(context))[0]
+                if code == 0:
+                    return None, ""
+            return self._judge_visual_python(context)
+
+        def _judge_visual_python(self, context):
+            """The visual checks in Python: the reference, and the messages."""
             rules = self.rules
             s = self.features_input.Eval(context)
             Z = self.depths_input.Eval(context)

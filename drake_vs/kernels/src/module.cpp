@@ -190,6 +190,14 @@ py::array_t<double> held_pose_at(const Array& held, const Array& twist, double t
   return out;
 }
 
+// The same into `out` (a writable, C-contiguous float64 array of 7: an output's storage).
+void held_pose_at_into(const Array& held, const Array& twist, double t, py::array_t<double> out) {
+  if (out.size() != 7 || !out.writeable() || !(out.flags() & py::array::c_style))
+    throw py::value_error("held_pose_at_into: out must be a writable, contiguous array of 7 float64 values");
+  k::held_pose_at(vector_data(held, 8, "held_pose_at_into: held"), vector_data(twist, 6, "held_pose_at_into: twist"),
+                  t, out.mutable_data());
+}
+
 py::array_t<double> saturate_twist(const Array& twist, double max_linear, double max_angular) {
   auto out = new_vector(6);
   std::copy_n(vector_data(twist, 6, "saturate_twist: twist"), 6, out.mutable_data());
@@ -213,12 +221,15 @@ class StopCheck {
       : n_(num_points),
         p_{tolerance, max_depth, local_minimum_factor2, check_local_minimum, stop_on_loss, singular_condition} {}
 
+  // max_depth (m), if given, replaces the constructor's bound for this call (a per-run parameter).
   py::tuple check(const Array& s, const Array& s_star, const Array& Z, const Array& visible, const Array& twist,
-                  double condition) const {
+                  double condition, std::optional<double> max_depth) const {
+    k::StopCheckParameters p = p_;
+    if (max_depth) p.max_depth = *max_depth;
     const k::StopCheckResult r = k::stop_check(
         n_, vector_data(s, 2 * n_, "StopCheck: s"), vector_data(s_star, 2 * n_, "StopCheck: s_star"),
         vector_data(Z, n_, "StopCheck: Z"), vector_data(visible, n_, "StopCheck: visible"),
-        vector_data(twist, 6, "StopCheck: twist"), condition, p_);
+        vector_data(twist, 6, "StopCheck: twist"), condition, p);
     return py::make_tuple(r.code, r.error2, r.twist2, r.depth_max, r.deepest, r.visible_count);
   }
 
@@ -253,7 +264,7 @@ PYBIND11_MODULE(_native, m) {
            py::arg("tolerance"), py::arg("max_depth"), py::arg("local_minimum_factor2"),
            py::arg("check_local_minimum"), py::arg("stop_on_loss"), py::arg("singular_condition"))
       .def("check", &StopCheck::check, py::arg("s"), py::arg("s_star"), py::arg("Z"), py::arg("visible"),
-           py::arg("twist"), py::arg("condition"));
+           py::arg("twist"), py::arg("condition"), py::arg("max_depth") = py::none());
   m.def("last_jacobi_sweeps", [] { return k::last_sweep_count(); },
         "Sweeps of the last one-sided Jacobi SVD in this thread (diagnostics).");
   m.def("interaction_matrix", &interaction_matrix, py::arg("s"), py::arg("Z"));
@@ -265,6 +276,8 @@ PYBIND11_MODULE(_native, m) {
   m.def("compose_pose_with_increment", &compose_pose_with_increment, py::arg("pose_WA"), py::arg("q_AB"),
         py::arg("p_AB"));
   m.def("held_pose_at", &held_pose_at, py::arg("held"), py::arg("twist"), py::arg("t"));
+  m.def("held_pose_at_into", &held_pose_at_into, py::arg("held"), py::arg("twist"), py::arg("t"),
+        py::arg("out").noconvert());
   m.def("relative_rotation_and_position", &relative_rotation_and_position, py::arg("pose_WA"),
         py::arg("pose_WB"));
 }
