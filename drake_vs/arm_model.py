@@ -25,7 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, JacobianWrtVariable
@@ -140,6 +139,8 @@ def solve_configuration(arm: "ArmModel", X_CO_target: RigidTransform, q_start, t
     for _ in range(max_iterations):
         context = arm.context_at(q)
         # X_CO(q) X_CO_target^-1 = exp(xi^) in the camera frame: the remaining relative motion.
+        import scipy.linalg  # on first use (start-up time)
+
         M = np.real(scipy.linalg.logm((arm.X_CO(context) @ X_CO_target.inverse()).GetAsMatrix4()))
         xi = np.r_[M[:3, 3], M[2, 1], M[0, 2], M[1, 0]]
         if np.linalg.norm(xi) < tolerance:

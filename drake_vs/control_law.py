@@ -23,8 +23,8 @@ from enum import Enum
 
 import numpy as np
 from pydrake.math import inv
-from scipy.linalg.lapack import dgesdd as _dgesdd  # direct LAPACK: see pseudo_inverse_apply
 
+from drake_vs._lapack import dgesdd as _dgesdd  # direct LAPACK (scipy's): see pseudo_inverse_apply
 from drake_vs.interaction import interaction_matrix_from_features
 
 #: Fewest features for which a 6-DOF point-based law is defined.

@@ -77,7 +77,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from drake_vs.verdicts import RunError
 
@@ -300,6 +299,8 @@ def _measure_blob(rgb, labels, comp, k, row0, col0, params):
     blob (then nothing is measured), else -1.
     """
     # Chessboard distance to the blob: 0 on it, d on the d-th ring of its 3x3 dilations.
+    from scipy import ndimage  # on first use: a run without images does not import it
+
     dist = ndimage.distance_transform_cdt(~comp, metric="chessboard")
     if params.merge_distance > 0:
         near = labels[dist <= params.merge_distance]
@@ -350,6 +351,8 @@ def _find_dot(rgb, labels, k, region, colors, params, prev_area, windowed):
     mask = labels[r0:r1, c0:c1] == k
     if r0 >= r1 or c0 >= c1 or not mask.any():
         return _invalid(f"not found: no pixel of its colour in {where}")
+    from scipy import ndimage
+
     comps, n = ndimage.label(mask, structure=_EIGHT_CONNECTED)
     counts = np.bincount(comps.reshape(-1), minlength=n + 1)[1:] if n > 1 else np.array([np.count_nonzero(mask)])
     ok = np.flatnonzero((counts >= params.min_area) & (counts <= params.max_area))

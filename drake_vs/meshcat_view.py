@@ -76,6 +76,7 @@ def write_replay(result, path: Path, meshcat: Meshcat | None = None) -> Path:
     depth = float(np.mean(loop.desired_depths)) if len(loop.desired_depths) else 0.5
     parts = ViewPorts(None, None, log.p_OP, loop.intrinsics, period, depth, point_colors=colors)
     overlay = builder.AddNamedSystem("camera_overlay", _overlay(meshcat, parts))
+    overlay.draw_path_every_frame = False  # the path once, at the end (a line is not animated)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     overlay_context = overlay.GetMyMutableContextFromRoot(context)
@@ -93,6 +94,7 @@ def write_replay(result, path: Path, meshcat: Meshcat | None = None) -> Path:
         if plant_context is not None:
             plant.SetPositions(plant_context, model, q[k])
         diagram.ForcedPublish(context)
+    overlay.draw_whole_path()
     meshcat.StopRecording()
     meshcat.PublishRecording()
     _aim_camera(meshcat, log)

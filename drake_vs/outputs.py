@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from drake_vs.camera_frames import save_camera_frames
-from drake_vs.plotting import plot_joints, plot_run
 from drake_vs.simulation import SimulationResult
 
 
@@ -21,7 +19,10 @@ def write_results(result: SimulationResult, out: Path, plot: bool = True, replay
     written.append(out / "log.csv")
     result.summary.write_json(out / "summary.json")
     written.append(out / "summary.json")
-    if plot:
+    if plot:  # matplotlib (~0.45 s to import) only when a plot is written
+        from drake_vs.camera_frames import save_camera_frames
+        from drake_vs.plotting import plot_joints, plot_run
+
         s = result.summary
         title = f"{s.scenario}: {s.verdict} at t = {s.final_time:.2f} s (||s - s*|| = {s.final_error_norm:.2e})"
         plot_run(result.log, result.loop.believed_intrinsics, out / "plot.png", title=title)

@@ -99,6 +99,23 @@ def test_tracking_through_a_90_degree_rotation_keeps_identities(rng):
     np.testing.assert_allclose(previous.centroids, pattern(np.pi / 2), atol=0.05)
 
 
+def test_windowed_tracking_measures_what_the_full_frame_search_measures(rng):
+    """Tracking classifies and labels only the windows around the previous centroids; each dot's
+    centroid and area are those the whole-image search finds in the same frame."""
+    detector = DotDetector(COLORS)
+    radii = np.array([5.0, 7.5, 9.0, 11.0, 14.0])
+    previous = None
+    for k, angle in enumerate(np.radians(np.arange(0.0, 30.0, 1.5))):
+        image = draw_dots((H, W), pattern(angle), radii, COLORS, shading=shading(), noise_std=2.0, rng=rng)
+        full = detector.detect(image)
+        if previous is not None:
+            windowed = detector.detect(image, previous)
+            assert windowed.valid.all() and not windowed.searched_full_image.any(), windowed.summary()
+            np.testing.assert_allclose(windowed.centroids, full.centroids, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(windowed.areas, full.areas, rtol=1e-12)
+        previous = full
+
+
 def test_tracking_windows_are_around_the_previous_centroids():
     image = draw_dots((H, W), pattern(), 8.0, COLORS)
     params = DotDetectorParams(window_radius_factor=3.0, window_margin=8.0)

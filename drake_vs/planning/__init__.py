@@ -8,26 +8,51 @@ See docs/planning.md and docs/demonstrations.md.
     write_plan(plan, "results/plan_sim1")            # plan.csv, plan.json, plan.png
 """
 
-from drake_vs.planning.config import PlanningConfig, PlanningConfigError, SmootherConfig, load_planning_config
-from drake_vs.planning.demonstrations import (
-    Demonstration,
-    DemonstrationFileError,
-    read_demonstrations,
-    write_demonstrations,
-)
-from drake_vs.planning.plan_io import PlanFileError, load_plan, write_plan
-from drake_vs.planning.planner import Plan, PlanningError, make_plan
-from drake_vs.planning.synthetic import (
-    SyntheticDemonstrationError,
-    SyntheticDemonstrationsConfig,
-    generate_demonstrations,
-    load_synthetic_config,
-    simulation_1,
-    simulation_2,
-    validate_synthetic_config,
-)
-from drake_vs.planning.trajectory import feature_trajectory, gain_schedule, plan_trajectory_source
-from drake_vs.planning.workcell import Workcell, eye_to_hand_workcell
+import importlib
+
+# Imported on first use (PEP 562): a scenario's schema imports drake_vs.planning.synthetic,
+# and a run that plans nothing should not pay for the planner, the SOCP and SciPy's spatial.
+_EXPORTS = {
+    "Demonstration": "drake_vs.planning.demonstrations",
+    "DemonstrationFileError": "drake_vs.planning.demonstrations",
+    "Plan": "drake_vs.planning.planner",
+    "PlanFileError": "drake_vs.planning.plan_io",
+    "PlanningConfig": "drake_vs.planning.config",
+    "PlanningConfigError": "drake_vs.planning.config",
+    "PlanningError": "drake_vs.planning.planner",
+    "SmootherConfig": "drake_vs.planning.config",
+    "SyntheticDemonstrationError": "drake_vs.planning.synthetic",
+    "SyntheticDemonstrationsConfig": "drake_vs.planning.synthetic",
+    "Workcell": "drake_vs.planning.workcell",
+    "eye_to_hand_workcell": "drake_vs.planning.workcell",
+    "feature_trajectory": "drake_vs.planning.trajectory",
+    "gain_schedule": "drake_vs.planning.trajectory",
+    "generate_demonstrations": "drake_vs.planning.synthetic",
+    "load_plan": "drake_vs.planning.plan_io",
+    "load_planning_config": "drake_vs.planning.config",
+    "load_synthetic_config": "drake_vs.planning.synthetic",
+    "make_plan": "drake_vs.planning.planner",
+    "plan_trajectory_source": "drake_vs.planning.trajectory",
+    "read_demonstrations": "drake_vs.planning.demonstrations",
+    "simulation_1": "drake_vs.planning.synthetic",
+    "simulation_2": "drake_vs.planning.synthetic",
+    "validate_synthetic_config": "drake_vs.planning.synthetic",
+    "write_demonstrations": "drake_vs.planning.demonstrations",
+    "write_plan": "drake_vs.planning.plan_io",
+}
+
+
+def __getattr__(name):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'drake_vs.planning' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))
 
 __all__ = [
     "Demonstration", "DemonstrationFileError", "Plan", "PlanFileError", "PlanningConfig", "PlanningConfigError",

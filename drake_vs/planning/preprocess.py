@@ -25,7 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from drake_vs.planning.demonstrations import Demonstration
 from drake_vs.se3 import quaternion_from_theta_u, rotation_matrix_from_quaternion
@@ -90,6 +89,8 @@ def resample_linear(t: np.ndarray, values: np.ndarray, num: int) -> np.ndarray:
 def theta_u_of_rotations(R: np.ndarray) -> np.ndarray:
     """(K, 3) theta-u vectors (angle in [0, pi] times the axis) of rotations (K, 3, 3), batched
     (SciPy's rotation vectors: the same quantity as :func:`drake_vs.se3.theta_u_from_rotation_matrix`)."""
+    from scipy.spatial.transform import Rotation  # on first use: scipy.spatial costs ~0.1 s to import
+
     return Rotation.from_matrix(np.asarray(R, dtype=float)).as_rotvec()
 
 

@@ -77,6 +77,9 @@ class CameraOverlay(LeafSystem):
         self.DeclareForcedPublishEvent(self._publish)
         self.DeclareInitializationPublishEvent(lambda context: self.clear_path())
         self._path: list[np.ndarray] = []  # visualization only: the positions drawn so far
+        #: Redraw the camera path at every frame (the live view); a replay turns it off and
+        #: draws the whole path once (Meshcat records lines untimed: only the last one shows).
+        self.draw_path_every_frame = True
         self._draw_static(intrinsics, frustum_depth, point_colors, scale)
 
     # ------------------------------------------------------------------ paths
@@ -129,6 +132,11 @@ class CameraOverlay(LeafSystem):
                 m.SetProperty(name, "scale", [1.0, 1.0, float(length)], t)
             m.SetProperty(name, "visible", shown, t)
         self._path.append(np.array(p_WC))
+        if self.draw_path_every_frame:
+            self.draw_path(np.array(self._path))
+
+    def draw_whole_path(self) -> None:
+        """Draw the path through every position drawn so far (after frames drawn without it)."""
         self.draw_path(np.array(self._path))
 
     def clear_path(self) -> None:
