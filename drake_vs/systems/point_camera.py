@@ -135,9 +135,10 @@ def PointCamera_(T):
             value.set_value((xy.reshape(-1), Z, visible))
 
         def _calc_projection_kernel(self, context, value):
-            """The same cache value from the compiled kernel (float only)."""
-            value.set_value(self._projector.project(self.camera_pose_input.Eval(context),
-                                                    self.target_pose_input.Eval(context)))
+            """The same cache value from the compiled kernel (float only).  The inputs are read as
+            views of their values (``EvalBasicVector``: no copy), which the kernel only reads."""
+            value.set_value(self._projector.project(self.camera_pose_input.EvalBasicVector(context).get_value(),
+                                                    self.target_pose_input.EvalBasicVector(context).get_value()))
 
         def _calc_pixels(self, context, output):
             """True pixels (the believed normalized features through the believed intrinsics)."""

@@ -186,11 +186,13 @@ def RunJudge_(T):
 
         def _judge_visual(self, context):
             if self._stop_check is not None:
+                def view(port):  # the input's value without the copy Eval makes (the kernel reads it)
+                    return port.EvalBasicVector(context).get_value()
+
                 code = self._stop_check.check(
-                    self.features_input.Eval(context), self.desired_features_input.Eval(context),
-                    self.depths_input.Eval(context), self.valid_input.Eval(context),
-                    self.camera_twist_input.Eval(context), self.interaction_condition_input.Eval(context)[0],
-                    self.depth_limit(context))[0]
+                    view(self.features_input), view(self.desired_features_input), view(self.depths_input),
+                    view(self.valid_input), view(self.camera_twist_input),
+                    view(self.interaction_condition_input)[0], self.depth_limit(context))[0]
                 if code == 0:
                     return None, ""
             return self._judge_visual_python(context)
