@@ -42,6 +42,10 @@ NaN when not stuck) and ``ik_scaling`` (alpha), and the ``commanded_position`` q
 a law other than ibvs its error ``law_error`` (the ServoController's ``feature_error``), and
 for an estimated pose the estimator's ``pose_valid`` (1) and ``pose_reason`` (abstract str).
 Numeric parameter: ``depth_limit`` (m), set per run with :meth:`set_depth_limit`.
+
+With the compiled kernels active at construction, the visual checks run in one kernel call
+(``drake_vs.kernels`` ``StopCheck``, the same rules in the same order); the message of a stop
+is then written by the Python checks, which remain the reference.
 """
 
 from __future__ import annotations
@@ -56,6 +60,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector_, EventStatus, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from drake_vs import kernels
 from drake_vs.control_law import MIN_FEATURES
 from drake_vs.verdicts import Verdict
 
@@ -147,6 +152,9 @@ def RunJudge_(T):
             self._factor2 = (LOCAL_MINIMUM_RATIO * rules.gain) ** 2
             if T is not float:
                 return
+            native = kernels.active()
+            self._stop_check = None if native is None else native.StopCheck(
+                n, rules.tolerance, math.inf, self._factor2, rules.local_minimum, rules.stop_on_loss, SINGULAR_CONDITION)
             if timing.period is None:
                 self.DeclarePerStepPublishEvent(self._judge)
             else:
@@ -198,6 +206,20 @@ def RunJudge_(T):
                     f"differential IK stuck for {t - since:.2f} s (twist scaled by {alpha:.2g}): {why}")
 
         def _judge_visual(self, context):
+            if self._stop_check is not None:
+                def view(port):  # the input's value without the copy Eval makes (the kernel reads it)
+                    return port.EvalBasicVector(context).get_value()
+
+                code = self._stop_check.check(
+                    view(self.features_input), view(self.desired_features_input), view(self.depths_input),
+                    view(self.valid_input), view(self.camera_twist_input),
+                    view(self.interaction_condition_input)[0], self.depth_limit(context))[0]
+                if code == 0:
+                    return None, ""
+            return self._judge_visual_python(context)
+
+        def _judge_visual_python(self, context):
+            """The visual checks in Python: the reference, and the messages."""
             rules = self.rules
             s = self.features_input.Eval(context)
             Z = self.depths_input.Eval(context)
