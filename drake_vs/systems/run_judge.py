@@ -153,7 +153,10 @@ def RunJudge_(T):
             if T is not float:
                 return
             native = kernels.active()
-            self._stop_check = None if native is None else native.StopCheck(
+            # The compiled check knows the image-error rules only: a law with its own error or a
+            # pose, and a tracking run's late convergence, are judged in Python at every sample.
+            image_rules_only = (law_error_size is None and not with_pose and rules.converge_after <= 0.0)
+            self._stop_check = None if native is None or not image_rules_only else native.StopCheck(
                 n, rules.tolerance, math.inf, self._factor2, rules.local_minimum, rules.stop_on_loss, SINGULAR_CONDITION)
             if timing.period is None:
                 self.DeclarePerStepPublishEvent(self._judge)
