@@ -297,7 +297,7 @@ def plot_comparison(comparison: Comparison, path: Path) -> Path:
 
 def write_comparison(comparison: Comparison, out: Path, plot: bool = True) -> list[Path]:
     """compare.json, compare.md, compare.png (unless ``plot`` is False) and index.html in ``out``."""
-    from drake_vs.html_page import Page
+    from drake_vs.report_pages import write_compare_page
 
     out = Path(out)
     written = [out / "compare.json", out / "compare.md"]
@@ -306,18 +306,7 @@ def write_comparison(comparison: Comparison, out: Path, plot: bool = True) -> li
     written[1].write_text(text)
     if plot:
         written.append(plot_comparison(comparison, out / "compare.png"))
-    page = Page(f"{comparison.scenario.name}: servo laws compared",
-                subtitle=", ".join(f"{r.figures.law}: {r.figures.verdict}" for r in comparison.runs))
-    section = page.section("Per law")
-    header = ["law", "verdict", "t(||e|| < 1e-3) s", "t(pose < 1 mm, 1 mrad) s", "path (m)", "straight line (m)",
-              "max depth (m)", "min margin (px)", "left image at (s)", "peak |v| (m/s)", "peak |w| (rad/s)"]
-    section.table(header, [[f.law, f.verdict, f.time_error_below_1e_3, f.time_pose_within_1mm_1mrad, f.path_length,
-                            f.straight_line_distance, f.max_depth, f.min_image_margin_px, f.left_image_time,
-                            f.peak_linear_speed, f.peak_angular_speed] for f in (r.figures for r in comparison.runs)])
-    if plot:
-        page.section("Figure").figure(out / "compare.png", "image trajectories per law, camera paths, error norms")
-    page.section("Reasons").table(["law", "reason"], [[r.figures.law, r.figures.reason] for r in comparison.runs])
-    written.append(page.write(out / "index.html"))
+    written.append(write_compare_page(comparison, out, written))
     return written
 
 

@@ -4,6 +4,7 @@
   to ``replay.html``, the plots and camera frames inline, the diagram's graph (SVG), the files.
 * :func:`write_stability_page` -- ``analyze``: each part of the report as a table, the region
   of attraction's counts, the figures.
+* :func:`write_compare_page` -- ``compare``: the per-law table, compare.png, the reasons.
 
 Both build a :class:`drake_vs.html_page.Page`, which embeds every image: the page opens
 offline and stays whole when moved.
@@ -109,8 +110,10 @@ def write_stability_page(report, out: Path, written=()) -> Path:
     data = report.to_json_dict()
     local = data["local"]
     page = Page(f"Stability of {data['scenario']}",
-                subtitle=f"depth mode {data['depth_mode']}, gain {data['gain']:g} 1/s, period {data['period']:g} s")
-    overview = {"local conditions": local["verdict"], "run": data["lyapunov"]["run_verdict"],
+                subtitle=f"law {data.get('law', 'ibvs')}, depth mode {data['depth_mode']}, gain {data['gain']:g} 1/s, "
+                         f"period {data['period']:g} s")
+    local_verdict = local["verdict"] if "verdict" in local else f"not analysed: {local.get('reason', '')}"
+    overview = {"local conditions": local_verdict, "run": data["lyapunov"]["run_verdict"],
                 "V decreasing along the run": data["lyapunov"]["decreasing_everywhere"]}
     for key in ("continuous_linearization", "sampled_linearization", "arm_linearization"):
         if key in data:
@@ -135,6 +138,33 @@ def write_stability_page(report, out: Path, written=()) -> Path:
         section = page.section("Figures")
         for path, caption in figures:
             section.figure(path, f"{path.name}: {caption}")
+    files = [Path(p) for p in written] or sorted(p for p in out.iterdir() if p.is_file())
+    page.section("Files").table(["file", "size"], [[p.name, _size(p)] for p in files if p.exists()])
+    return page.write(out / "index.html")
+
+
+# ---------------------------------------------------------------------------- compare
+
+COMPARE_HEADER = ["law", "verdict", "t(||s - s*|| < 1e-3) s", "t(pose < 1 mm, 1 mrad) s", "path (m)",
+                  "straight line (m)", "max depth (m)", "min margin (px)", "left image at (s)", "peak |v| (m/s)",
+                  "peak |w| (rad/s)"]
+
+
+def write_compare_page(comparison, out: Path, written=()) -> Path:
+    """Write ``out/index.html`` for ``drake-vs compare`` (``comparison`` a
+    :class:`drake_vs.compare.Comparison`): the per-law table, compare.png, the reasons, the files."""
+    out = Path(out)
+    runs = [run.figures for run in comparison.runs]
+    page = Page(f"{comparison.scenario.name}: servo laws compared",
+                subtitle=", ".join(f"{f.law}: {f.verdict}" for f in runs))
+    page.section("Per law", "every law from the scenario's start; path of the camera centre in the target frame").table(
+        COMPARE_HEADER, [[f.law, f.verdict, f.time_error_below_1e_3, f.time_pose_within_1mm_1mrad, f.path_length,
+                          f.straight_line_distance, f.max_depth, f.min_image_margin_px, f.left_image_time,
+                          f.peak_linear_speed, f.peak_angular_speed] for f in runs])
+    figure = out / "compare.png"
+    if figure.exists():
+        page.section("Figure").figure(figure, "image trajectories per law, camera paths, error norms")
+    page.section("Reasons").table(["law", "reason"], [[f.law, f.reason] for f in runs])
     files = [Path(p) for p in written] or sorted(p for p in out.iterdir() if p.is_file())
     page.section("Files").table(["file", "size"], [[p.name, _size(p)] for p in files if p.exists()])
     return page.write(out / "index.html")

@@ -76,3 +76,17 @@ def test_region_sweep_of_a_pose_law_uses_its_depth_mode():
     assert report.region.spec.depth_modes == ("current",)
     assert report.region.fraction_converged("current") == 1.0
     assert any("depth modes are IBVS's choice" in note for note in report.notes)
+
+
+def test_analyze_cli_for_the_partitioned_law_says_what_it_did_not_analyse(tmp_path, capsys):
+    from drake_vs.cli import main
+    from drake_vs.scenario import shipped_scenario_path
+
+    path = tmp_path / "partitioned.yaml"
+    path.write_text(shipped_scenario_path("tutorial4pts").read_text().replace("controller:\n",
+                                                                              "controller:\n  law: partitioned\n"))
+    assert main(["analyze", str(path), "--no-sweep", "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "## Not analysed" in out and "not v = -lambda L_hat^+ e" in out
+    page = (tmp_path / "out" / "index.html").read_text()
+    assert "not analysed" in page and "law partitioned" in page
