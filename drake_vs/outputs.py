@@ -61,6 +61,17 @@ def format_summary(result: SimulationResult) -> str:
         lines.append(
             f"robot      {e['robot']} {e['mount']}, {e['control']}, {e['plant']} plant; joint limits hit: "
             f"{e['joint_limits_hit'] or 'none'}; torque limits hit: {e['torque_limits_hit'] or 'none'}")
+    if s.extra.get("law"):
+        e = s.extra
+        line = f"law        {e['law']}" + (f" ({e['pose_source']} pose)" if "pose_source" in e else "")
+        norm = e["final_law_error_norm"]
+        line += f"; final ||e|| of the law = {'none (the law could not act)' if norm is None else f'{norm:.3e}'}"
+        estimate = e.get("pose_estimate")
+        if estimate:
+            rms = estimate["final_reprojection_rms_px"]
+            line += (f"; pose estimate: final RMS {'invalid' if rms is None else f'{rms:.3g} px'}, "
+                     f"{estimate['invalid_rows']} invalid rows")
+        lines.append(line)
     return "\n".join(lines)
 
 

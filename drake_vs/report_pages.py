@@ -70,8 +70,13 @@ def _summary_section(section: Section, result) -> None:
         "depth mode": s.depth_mode,
     }
     section.key_values(rows, classes={"verdict": "ok" if s.converged else "bad"})
-    if s.extra:
-        section.key_values({k.replace("_", " "): v for k, v in s.extra.items()}, title="Robot")
+    law_keys = ("law", "pose_source", "final_law_error_norm", "pose_estimate")
+    robot = {k: v for k, v in s.extra.items() if k not in law_keys}
+    law = {k: v for k, v in s.extra.items() if k in law_keys}
+    if robot:
+        section.key_values({k.replace("_", " "): v for k, v in robot.items()}, title="Robot")
+    if law:
+        section.key_values({k.replace("_", " "): v for k, v in law.items()}, title="Law")
 
 
 def _diagram_section(section: Section, diagram) -> None:

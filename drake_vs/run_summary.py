@@ -93,7 +93,8 @@ def _law_summary(loop: Loop, log: RunLog) -> dict:
         return {}
     cols = log.extra_columns
     law_error = np.column_stack([cols[k] for k in cols if k.startswith("law_e")])
-    extra = {"law": c.law, "final_law_error_norm": float(np.linalg.norm(law_error[-1]))}
+    acting = "pose_valid" not in cols or cols["pose_valid"][-1] > 0.5  # else the law's error reads 0
+    extra = {"law": c.law, "final_law_error_norm": float(np.linalg.norm(law_error[-1])) if acting else None}
     if c.uses_pose:
         extra["pose_source"] = "true" if c.true_pose else "estimated"
     if "pose_rms" in cols:

@@ -127,7 +127,7 @@ def test_pose_law_logs_the_estimate_validity_and_rms():
     np.testing.assert_allclose(result.log.pose_WC, true.log.pose_WC, atol=1e-9)
 
 
-def _judge(law_error, pose_valid, reason="", features_error=0.1, tolerance=1e-6):
+def _judge(law_error, pose_valid, reason="", features_error=0.1, tolerance=1e-6, condition=1.0):
     """A RunJudge with its inputs fixed (4 points, all visible): the verdict of one sample."""
     from drake_vs.systems.run_judge import JudgeRules, JudgeTiming, RunJudge
 
@@ -137,7 +137,7 @@ def _judge(law_error, pose_valid, reason="", features_error=0.1, tolerance=1e-6)
     judge.set_depth_limit(context, 10.0)
     for name, value in (("features", np.full(8, features_error)), ("depths", np.ones(4)), ("valid", np.ones(4)),
                         ("desired_features", np.zeros(8)), ("camera_twist", np.full(6, 0.1)),
-                        ("interaction_condition", [np.inf]), ("law_error", law_error), ("pose_valid", [pose_valid])):
+                        ("interaction_condition", [condition]), ("law_error", law_error), ("pose_valid", [pose_valid])):
         judge.GetInputPort(name).FixValue(context, np.asarray(value, dtype=float))
     judge.GetInputPort("pose_reason").FixValue(context, reason)
     return judge._judge(context)
@@ -148,8 +148,10 @@ def test_the_judge_converges_on_the_law_error_and_stops_on_an_invalid_pose():
     assert converged.message().startswith("converged: the law's error ||e|| = 2.45e-07")
     invalid = _judge(np.full(6, 1e-7), 0.0, "3 usable points, a pose needs at least 4")
     assert invalid.message() == "pose_invalid: the pose estimate is invalid: 3 usable points, a pose needs at least 4"
-    # neither: an acting law (condition inf here would be 'singular', after the pose check)
-    assert _judge(np.full(6, 1e-2), 1.0).message().startswith("singular")
+    # a law that cannot act reports a zero error with an infinite condition: not converged
+    assert _judge(np.zeros(6), 1.0, condition=np.inf).message().startswith("singular")
+    # an acting law above the tolerance: the run goes on
+    assert _judge(np.full(6, 1e-2), 1.0).message() == ""
 
 
 def test_a_point_leaving_the_image_invalidates_the_estimated_pose():

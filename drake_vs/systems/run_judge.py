@@ -222,7 +222,9 @@ def RunJudge_(T):
                 law_error2 = float(law_error @ law_error)
                 if not math.isfinite(law_error2):
                     return Verdict.DIVERGED, "the law's error became non-finite (NaN or inf)"
-                if law_error2 < rules.tolerance * rules.tolerance:
+                # a law that cannot act reports a zero error and an infinite condition: not converged
+                acting = math.isfinite(self.interaction_condition_input.Eval(context)[0])
+                if acting and law_error2 < rules.tolerance * rules.tolerance:
                     return (Verdict.CONVERGED, f"the law's error ||e|| = {math.sqrt(law_error2):.3g} < tolerance "
                             f"{rules.tolerance:.3g} (||s - s*|| = {math.sqrt(error2):.3g})")
             elif error2 < rules.tolerance * rules.tolerance:
