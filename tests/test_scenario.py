@@ -76,8 +76,8 @@ def test_world_form_gives_the_same_initial_condition():
      r"target.points: each point needs 3 coordinates"),
     (("  stop_tolerance: 1.0e-6", "  stop_tolerance: 1.0e-6\n  image_margin: 400"),
      r"simulation.image_margin: must be in \[0, 240\) px, got 400"),
-    (("  gain: 0.5", "  gain: -0.5"), r"controller.gain: must be positive"),
-    (("  gain: 0.5", "  gain: 0.0"), r"controller.gain: must be positive"),
+    (("  gain: 0.5", "  gain: -0.5"), r"controller.gain: -0.5 1/s is outside its range \(0, 1000\]"),
+    (("  gain: 0.5", "  gain: 0.0"), r"controller.gain: 0 1/s is outside its range \(0, 1000\]"),
     (("  depth: current", "  depth: guessed"), r"controller.depth: unknown depth mode 'guessed'"),
     (("  depth: current", "  depth: constant"), r"controller.constant_depth: depth 'constant' needs a positive"),
     (("    integration_scheme: runge_kutta3", "    integration_scheme: rk45"), r"simulation.integrator.integration_scheme: unknown integrator 'rk45'"),
@@ -153,6 +153,11 @@ def test_every_range_is_documented_beside_its_field():
 
 
 @pytest.mark.parametrize("edit,message", [
+    (("  gain: 0.5", "  gain: 1.0e+300"), r"controller.gain: 1e300 1/s is outside its range \(0, 1000\] 1/s"),
+    (("  gain: 0.5", "  gain: 150.0"), r"controller.gain: gain \* period = 150 \* 0.04 = 6 exceeds 4"),
+    (("  period: 0.04", "  period: 1.0e+300"), r"controller.period: 1e300 s is outside its range"),
+    (("  period: 0.04", "  period: 1.0e-300"), r"controller.period: 1e-300 s is outside its range 0 or \[1e-6, 86400\]"),
+    (("  duration: 30.0", "  duration: 0.01"), r"controller.period: 0.04 s is longer than simulation.duration \(0.01 s\)"),
     (("  fx: 800.0", "  fx: 1.0e+300"), r"camera.fx: 1e300 px is outside its range \[1, 1e6\] px"),
     (("  width: 640", "  width: 100000"), r"camera.width: 100000 px is outside its range \[1, 20000\] px"),
     (("  duration: 30.0", "  duration: 1.0e+9"), r"simulation.duration: 1e9 s is outside its range"),
@@ -227,9 +232,9 @@ def test_a_law_ignores_the_fields_of_the_others():
     ("  reference_point: [0.0, 1.0]\n", r"controller.reference_point: a point in O is \[x, y, z\] \(m\), got 2 numbers"),
     ("  reference_point: [0.0, 1.0e+9, 0.0]\n", r"controller.reference_point\[1\]: 1e9 m is outside its range"),
     ("  reference_point: centre\n", r"controller.reference_point: expected a list or a whole number, got 'centre'"),
-    ("  gain_wz: -1.0\n", r"controller.gain_wz: -1 1/s is outside its range \(0, 10000\]"),
-    ("  gain_vz: 150.0\n", r"controller.gain_vz: 150 1/s with period 0.04 s gives lambda T = 6 > 4"),
-    ("  damping: -0.1\n", r"controller.damping: must be >= 0"),
+    ("  gain_wz: -1.0\n", r"controller.gain_wz: -1 1/s is outside its range \(0, 1000\]"),
+    ("  gain_vz: 150.0\n", r"controller.gain_vz: gain_vz \* period = 150 \* 0.04 = 6 exceeds 4"),
+    ("  damping: -0.1\n", r"controller.damping: -0.1 is outside its range \[0, 1e6\]"),
     ("  max_linear_speed: 1.0e+6\n", r"controller.max_linear_speed: 1e6 m/s is outside its range"),
     ("  law: pbvs\n  discretization: exact_hold\n  pseudo_inverse: damped\n", r"controller.discretization: 'exact_hold' is a closed form"),
     ("  discretization: held\n", r"controller.discretization: unknown value 'held'"),
@@ -240,9 +245,9 @@ def test_bad_law_keys_name_the_field(lines, message):
 
 
 @pytest.mark.parametrize("changes,message", [
-    ({"controller.gain": 101.0}, r"controller.gain: 101 1/s with period 0.04 s gives lambda T = 4.04 > 4"),
+    ({"controller.gain": 101.0}, r"controller.gain: gain \* period = 101 \* 0.04 = 4.04 exceeds 4"),
     ({"controller.period": 31.0, "controller.gain": 0.1}, r"controller.period: 31 s is longer than simulation.duration \(30 s\)"),
-    ({"controller.period": 1e-7}, r"controller.period: 1e-7 s is outside its range 0 or \[1e-6, 1e6\] s"),
+    ({"controller.period": 1e-7}, r"controller.period: 1e-7 s is outside its range 0 or \[1e-6, 86400\] s"),
     ({"controller.depth": "constant", "controller.constant_depth": 2e4}, r"controller.constant_depth: 20000 m is outside"),
     ({"controller.law": "pbvs", "controller.depth": "constant", "controller.constant_depth": 1.0},
      r"controller.depth: 'constant' does not apply to law pbvs"),
@@ -255,6 +260,8 @@ def test_controller_ranges(changes, message):
     # lambda T at the limit and a continuous law with a large gain are accepted
     scenario_with(load_scenario("tutorial4pts"), **{"controller.gain": 100.0})
     scenario_with(load_scenario("tutorial4pts"), **{"controller.gain": 1000.0, "controller.period": 0.0})
+    with pytest.raises(ScenarioError, match=r"controller.gain: 1001 1/s is outside its range"):
+        scenario_with(load_scenario("tutorial4pts"), **{"controller.gain": 1001.0, "controller.period": 0.0})
 
 
 def test_law_keys_survive_the_yaml_round_trip():

@@ -5,12 +5,13 @@ sweep may set ``controller.law`` per run, and each law reads the fields it uses 
 others (``pbvs_translation`` is read by pbvs, ``reference_point`` by hybrid, ``gain_wz`` and
 ``gain_vz`` by partitioned, ``pose_source`` and ``discretization`` by pbvs and hybrid).
 
-Gain and period (``RANGES`` and :data:`MAX_GAIN_PERIOD`): a sampled law's error obeys
+Gain and period (``RANGES`` and :data:`MAX_GAIN_TIMES_PERIOD`): a sampled law's error obeys
 ``e_{k+1} = (1 - lambda T) e_k`` near the goal (exactly so for pbvs / hybrid with the exact-hold
 discretization), so the loop is stable only while the pole ``1 - lambda T`` is inside the unit
 circle, ``0 < lambda T < 2``.  ``lambda T`` is accepted up to 4: between 2 and 4 the run
 diverges, which a gain study may want to show; beyond 4 (e.g. a gain of 100 /s at 25 Hz, or a
-period given in milliseconds) it is certainly a mistake and the scenario is refused.
+period given in milliseconds) it is a numerical explosion, not a test, and the scenario is
+refused.  The same bound applies to ``gain_wz`` and ``gain_vz``.
 """
 
 # No "from __future__ import annotations": yaml_load_typed reads the field types at run time.
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 
 from drake_vs.control_law import IbvsParameters, LawParameterError
 from drake_vs.scenario.errors import Where
-from drake_vs.scenario.ranges import Range, check_ranges, number_text
+from drake_vs.scenario.ranges import Range, check_ranges
 
 LAWS = ("ibvs", "pbvs", "hybrid", "partitioned")
 PBVS_TRANSLATIONS = ("camera_in_desired", "target_in_camera")
@@ -27,19 +28,23 @@ POSE_SOURCES = ("estimated", "true")
 DISCRETIZATIONS = ("continuous", "exact_hold")
 #: The laws that use the pose of the target in the camera (estimated or true).
 POSE_LAWS = ("pbvs", "hybrid")
-#: Largest accepted ``gain * period`` of a sampled law (stable below 2; see the module docstring).
-MAX_GAIN_PERIOD = 4.0
+#: lambda T of a sampled law: the one-period map near the goal is I - lambda T L^+ L, stable for
+#: lambda T < 2 (when L^+ L = I).  Up to 4 is accepted, so that a scenario can show the sampled
+#: loop going unstable; beyond that the "law" is a numerical explosion, not a test.
+MAX_GAIN_TIMES_PERIOD = 4.0
 
-#: Physical ranges (the period is also at most ``simulation.duration``: checked by the scenario).
+#: A gain up to 1000 1/s and a speed bound up to 1 km/s, 1000 rad/s; a sample time of at least
+#: 1 us (0: continuous) and at most a day (the duration bounds it too: Scenario.validate); an
+#: assumed depth within 10 km.  The sampled loop's gains are bounded by MAX_GAIN_TIMES_PERIOD.
 RANGES = {
-    "gain": Range(0, 1e4, low_open=True, unit="1/s"),
-    "gain_wz": Range(0, 1e4, low_open=True, unit="1/s"),
-    "gain_vz": Range(0, 1e4, low_open=True, unit="1/s"),
-    "period": Range(1e-6, 1e6, zero_allowed=True, unit="s"),
-    "damping": Range(0, 1e3),
+    "gain": Range(0, 1e3, low_open=True, unit="1/s"),
+    "gain_wz": Range(0, 1e3, low_open=True, unit="1/s"),
+    "gain_vz": Range(0, 1e3, low_open=True, unit="1/s"),
+    "constant_depth": Range(0, 1e4, low_open=True, unit="m"),
+    "period": Range(1e-6, 86400, unit="s", zero_allowed=True),
+    "damping": Range(0, 1e6),
     "max_linear_speed": Range(0, 1e3, low_open=True, unit="m/s"),
     "max_angular_speed": Range(0, 1e3, low_open=True, unit="rad/s"),
-    "constant_depth": Range(0, 1e4, low_open=True, unit="m"),
 }
 #: Range of each coordinate of a ``reference_point`` given as a point in O.
 REFERENCE_POINT_RANGE = Range(-1e4, 1e4, unit="m")
@@ -119,8 +124,8 @@ class ControllerConfig:
         """Check every field once, naming it; ``num_points`` (the target's) bounds an index
         ``reference_point``."""
         _choice(where, "law", self.law, LAWS)
-        self.ibvs_parameters(where)
         check_ranges(self, where, RANGES)
+        self.ibvs_parameters(where)
         _choice(where, "pbvs_translation", self.pbvs_translation, PBVS_TRANSLATIONS)
         if self.pose_source is not True:
             _choice(where, "pose_source", self.pose_source, POSE_SOURCES)
@@ -128,12 +133,11 @@ class ControllerConfig:
         if self.period > 0:
             for name in ("gain", "gain_wz", "gain_vz"):
                 gain = getattr(self, name)
-                if gain is not None and gain * self.period > MAX_GAIN_PERIOD:
+                if gain is not None and gain * self.period > MAX_GAIN_TIMES_PERIOD:
                     where.field(name).fail(
-                        f"{number_text(gain)} 1/s with period {number_text(self.period)} s gives lambda T = "
-                        f"{number_text(gain * self.period)} > {number_text(MAX_GAIN_PERIOD)}: the sampled loop's pole "
-                        "1 - lambda T is far outside the unit circle (stable for lambda T < 2); lower the gain or "
-                        "the period")
+                        f"{name} * period = {gain:g} * {self.period:g} = {gain * self.period:g} exceeds "
+                        f"{MAX_GAIN_TIMES_PERIOD:g}: the sampled loop's one-period map I - lambda T L^+ L is unstable "
+                        "beyond lambda T = 2 (lower the gain or the period)")
         if self.law == "pbvs" and self.depth == "constant":
             where.field("depth").fail("'constant' does not apply to law pbvs (its interaction matrix has no depth)")
         if self.law in POSE_LAWS and self.discretization == "exact_hold":
