@@ -90,3 +90,13 @@ def test_analyze_cli_for_the_partitioned_law_says_what_it_did_not_analyse(tmp_pa
     assert "## Not analysed" in out and "not v = -lambda L_hat^+ e" in out
     page = (tmp_path / "out" / "index.html").read_text()
     assert "not analysed" in page and "law partitioned" in page
+
+
+def test_every_verdict_is_a_region_class_with_a_colour():
+    """A pose law's sweep can end pose_invalid: no run may drop out of the counts or the plot."""
+    from drake_vs.analysis.region import CLASS_COLORS, CLASSES, classify
+    from drake_vs.verdicts import Verdict
+
+    for verdict in Verdict:
+        assert classify(verdict.value, "") in CLASSES
+    assert set(CLASSES) <= set(CLASS_COLORS)

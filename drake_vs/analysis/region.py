@@ -11,7 +11,7 @@ An initial pose is the desired ``X_CO*`` perturbed by (see :func:`perturbed_X_CO
 
 Each run is classified from its verdict: ``converged``, ``camera_retreat`` (diverged along
 the optical axis), ``diverged`` (runaway or non-finite), ``local_minimum``, ``singular``,
-``features_lost``, ``limit_reached``, ``time_out``.
+``features_lost``, ``pose_invalid``, ``limit_reached``, ``time_out`` (and ``error``, ``interrupted``).
 
 Runs go to a process pool (Drake's Python ``MonteCarloSimulation`` has no parallel mode).
 Each worker builds one Diagram per depth mode and reuses it, resetting only the initial
@@ -38,10 +38,11 @@ from drake_vs.simulation import simulate
 from drake_vs.verdicts import Verdict
 
 CLASSES = ("converged", "camera_retreat", "diverged", "local_minimum", "singular", "features_lost",
-           "limit_reached", "time_out")
+           "pose_invalid", "limit_reached", "time_out", "error", "interrupted")
 CLASS_COLORS = {
     "converged": "#2ca02c", "camera_retreat": "#d62728", "diverged": "#8c564b", "local_minimum": "#9467bd",
     "singular": "#e377c2", "features_lost": "#ff7f0e", "limit_reached": "#7f7f7f", "time_out": "#bcbd22",
+    "pose_invalid": "#17becf", "error": "#000000", "interrupted": "#aaaaaa",
 }
 
 
