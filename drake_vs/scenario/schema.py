@@ -51,7 +51,7 @@ class Scenario:
         if self.controller.period > self.simulation.duration:
             self.where("controller.period").fail(
                 f"{self.controller.period:g} s is longer than simulation.duration ({self.simulation.duration:g} s): "
-                "the run would not reach its second sample")
+                "the run would end before the law's first period")
         self.sensor.validate(self.where("sensor"), p_OP, self.controller.period,
                              resolved_rate_arm=self.robot is not None and self.robot.resolved_rate)
         validate_planning_sections(self)
