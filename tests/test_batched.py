@@ -113,6 +113,24 @@ def test_batched_law_is_the_ibvs_law_per_run(rng, options):
     np.testing.assert_array_equal(held[3], np.zeros(6))
 
 
+def test_batched_law_on_rank_deficient_matrices_is_the_pseudo_inverse(rng):
+    """Coincident or collinear points: the batch drops the small singular values as the single
+    law does (the full-rank rows take the QR path, these the SVD's)."""
+    p = IbvsParameters(gain=0.5, period=0.04)
+    s_star = np.array([-0.13, -0.13, 0.13, -0.13, 0.13, 0.13, -0.13, 0.13])
+    Z_star = np.full(4, 0.75)
+    s = s_star + rng.normal(scale=0.05, size=(4, 8))
+    s[1] = np.tile([0.02, -0.03], 4)                       # four coincident points: rank 2
+    s[2] = np.array([-0.1, 0.0, 0.0, 0.0, 0.1, 0.0, 0.2, 0.0])  # collinear: rank 5
+    Z = np.full((4, 4), 0.8)
+    twists, conditions = batched_ibvs_twists(s, Z, s_star, Z_star, p, None)
+    for b in range(4):
+        twist, condition = ibvs_twist(s[b], Z[b], s_star, Z_star, p.gain)
+        np.testing.assert_allclose(twists[b], twist, rtol=1e-10, atol=1e-12)
+        assert conditions[b] == pytest.approx(condition, rel=1e-6) or conditions[b] > 1e12
+    assert conditions[1] > 1e12 and conditions[2] > 1e12
+
+
 def test_batched_judge_gives_each_run_the_run_judges_verdict(rng):
     n = 4
     rules = JudgeRules(tolerance=1e-3, stop_on_loss=True, gain=0.5, local_minimum=True, min_depth=1e-6)
@@ -225,7 +243,7 @@ def test_what_cannot_be_batched_is_said_and_runs_one_by_one():
     assert outcome.records[0]["reason"] == alone.reason and outcome.records[0]["worker"].endswith(":batched") is False
 
 
-@pytest.mark.skipif(os.environ.get("DRAKE_VS_SLOW_TESTS") != "1", reason="slow: DRAKE_VS_SLOW_TESTS=1 (about 3 min)")
+@pytest.mark.skipif(os.environ.get("DRAKE_VS_SLOW_TESTS") != "1", reason="slow: DRAKE_VS_SLOW_TESTS=1 (5 min of CPU)")
 def test_the_1000_run_region_sweep_batched_agrees_with_single_runs():
     verdicts = _check_agreement(TUTORIAL, _region_starts(1000))
     assert len(verdicts) == 1000
