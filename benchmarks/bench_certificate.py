@@ -22,12 +22,12 @@ import argparse
 import json
 import time
 
-from _timing import pin_to_one_core
-
 from drake_vs import load_scenario
 from drake_vs.analysis.certificate import agreement_with_sweep, certify_region
 from drake_vs.analysis.error_dynamics import IbvsErrorDynamics
 from drake_vs.scenario import derive_geometry, make_intrinsics, target_points
+
+from _timing import pin_to_one_core
 
 
 def main() -> None:

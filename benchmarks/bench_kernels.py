@@ -17,7 +17,6 @@ import json
 import time
 
 import numpy as np
-from _timing import pin_to_one_core
 
 from drake_vs import kernels
 from drake_vs.control_law import ibvs_twist, pseudo_inverse_apply
@@ -25,6 +24,8 @@ from drake_vs.interaction import interaction_matrix_from_features
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.projection import project_points_unchecked
 from drake_vs.se3 import compose_pose_with_increment, relative_rotation_and_position, se3_exp_pose_increment
+
+from _timing import pin_to_one_core
 
 
 def per_call(fn, calls: int) -> float:

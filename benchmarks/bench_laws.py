@@ -27,7 +27,6 @@ import time
 import timeit
 
 import numpy as np
-from _timing import pin_to_one_core
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
@@ -42,6 +41,8 @@ from drake_vs.systems import FreeCamera, IbvsController, PointCamera
 from drake_vs.systems.ibvs_controller import IbvsParameters
 from drake_vs.systems.relative_pose import RelativePose
 from drake_vs.systems.servo_controller import ServoController
+
+from _timing import pin_to_one_core
 
 K = CameraIntrinsics(800.0, 800.0, 319.5, 239.5, 640, 480)
 SQUARE = np.array([[-0.1, -0.1, 0.0], [0.1, -0.1, 0.0], [0.1, 0.1, 0.0], [-0.1, 0.1, 0.0]])

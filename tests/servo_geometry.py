@@ -4,8 +4,9 @@ Drake's and SciPy's rotations (independent of drake_vs.features)."""
 import numpy as np
 from pydrake.math import RotationMatrix
 
-from conftest import expm_twist, homogeneous, random_rotation
 from drake_vs.features import Goal, Measurement
+
+from conftest import expm_twist, homogeneous, random_rotation
 
 SQUARE = np.array([[-0.1, -0.1, 0.0], [0.1, -0.1, 0.0], [0.1, 0.1, 0.0], [-0.1, 0.1, 0.0]])
 PUMA_OBJECT = np.array([[0.012, 0.022, 0.0], [-0.012, 0.022, 0.0], [0.0, 0.0, 0.0],

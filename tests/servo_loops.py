@@ -14,6 +14,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from servo_geometry import goal_of, measure, moved, pose_vector
 
 from drake_vs.features import servo_law
 from drake_vs.intrinsics import CameraIntrinsics
@@ -21,7 +22,6 @@ from drake_vs.systems import FreeCamera, PointCamera
 from drake_vs.systems.pose_estimator import PoseEstimator
 from drake_vs.systems.relative_pose import RelativePose
 from drake_vs.systems.servo_controller import ServoController
-from servo_geometry import goal_of, measure, moved, pose_vector
 
 K = CameraIntrinsics(800.0, 800.0, 319.5, 239.5, 640, 480)
 

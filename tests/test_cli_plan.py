@@ -8,10 +8,10 @@ import json
 import numpy as np
 import pytest
 
+from drake_vs import progress as progress_module
 from drake_vs.cli import main
 from drake_vs.planning import load_plan, write_demonstrations
 from drake_vs.planning.plan_io import plan_columns
-from drake_vs import progress as progress_module
 from drake_vs.progress import StepProgress
 from drake_vs.scenario import scenario_from_yaml, shipped_scenario_path
 from drake_vs.scenario_planning import scenario_demonstrations

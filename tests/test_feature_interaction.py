@@ -5,11 +5,12 @@ against Drake's rotations."""
 import numpy as np
 import pytest
 from pydrake.math import RotationMatrix
+from servo_geometry import BOX, PUMA_OBJECT, SQUARE, goal_of, measure, moved, random_view
 
-from conftest import random_rotation
 from drake_vs.features import HybridFeatures, PartitionedFeatures, PointFeatures, PoseFeatures
 from drake_vs.features import rotation as rot
-from servo_geometry import BOX, PUMA_OBJECT, SQUARE, goal_of, measure, moved, random_view
+
+from conftest import random_rotation
 
 
 def _fd_rate(feature_set, T_CO, points, goal, twist, h=1e-6):

@@ -5,11 +5,12 @@ import numpy as np
 import pytest
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from servo_geometry import BOX, PUMA_OBJECT, SQUARE, measure, random_view
 
-from conftest import homogeneous
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.pose import EstimatorOptions, PoseTarget, estimate_pose
-from servo_geometry import BOX, PUMA_OBJECT, SQUARE, measure, random_view
+
+from conftest import homogeneous
 
 K = CameraIntrinsics(800.0, 800.0, 319.5, 239.5, 640, 480)
 #: Non-square pixels, skew and an off-centre principal point.

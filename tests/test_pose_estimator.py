@@ -7,11 +7,11 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator, Simulator_
+from servo_geometry import BOX, SQUARE, pose_vector, random_view
 
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.pose import PoseTarget, estimate_pose
 from drake_vs.systems.pose_estimator import PoseEstimator
-from servo_geometry import BOX, SQUARE, pose_vector, random_view
 
 K = CameraIntrinsics(800.0, 800.0, 319.5, 239.5, 640, 480)
 

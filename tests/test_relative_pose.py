@@ -2,10 +2,11 @@
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
+from servo_geometry import pose_vector
+
+from drake_vs.systems.relative_pose import RelativePose
 
 from conftest import random_rotation
-from drake_vs.systems.relative_pose import RelativePose
-from servo_geometry import pose_vector
 
 
 def test_pose_of_the_target_in_the_camera(rng):

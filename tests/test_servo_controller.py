@@ -4,15 +4,15 @@ interaction matrices written out in the test)."""
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.autodiffutils import AutoDiffXd
+from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator, Simulator_
+from servo_geometry import BOX, SQUARE, goal_of, measure, random_view
 
 from drake_vs.features import ServoParameters
 from drake_vs.systems import IbvsController
 from drake_vs.systems.ibvs_controller import IbvsParameters
 from drake_vs.systems.servo_controller import ServoController
-from servo_geometry import BOX, SQUARE, goal_of, measure, random_view
 
 
 def _fix(system, context, **values):

@@ -4,10 +4,10 @@ form against the continuous one as T -> 0, and theta-u errors composed as rotati
 import numpy as np
 import pytest
 from pydrake.math import RotationMatrix
+from servo_geometry import BOX, goal_of, measure, random_view
 
 from drake_vs.features import Goal, HybridFeatures, Measurement, PoseFeatures, ServoParameters, servo_law
 from drake_vs.features.pose import compose_theta_u_error
-from servo_geometry import BOX, goal_of, measure, random_view
 
 VARIANTS = [
     dict(law="pbvs"),

@@ -7,11 +7,12 @@ import pytest
 from pydrake.common.eigen_geometry import AngleAxis, Quaternion
 from pydrake.math import RotationMatrix
 from scipy.integrate import solve_ivp
-
-from conftest import homogeneous
-from drake_vs.features import HybridFeatures, PoseFeatures, ServoParameters, servo_law
 from servo_geometry import BOX, SQUARE, goal_of, measure
 from servo_loops import build_drake_loop, camera_centre, drake_loop, sampled_loop
+
+from drake_vs.features import HybridFeatures, PoseFeatures, ServoParameters, servo_law
+
+from conftest import homogeneous
 
 GAIN, PERIOD = 0.5, 0.04
 
