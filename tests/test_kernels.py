@@ -481,7 +481,9 @@ def test_whole_runs_agree_with_the_python_path(name, changes):
         reference = simulate(scenario)
     # A continuous law keeps the Python projection (see PointCamera): the judge still compiles.
     assert (compiled.loop.point_camera._projector is not None) == (scenario.controller.period > 0)
-    assert compiled.loop.judge._stop_check is not None and reference.loop.judge._stop_check is None
+    # The compiled stop check knows IBVS's image rules; a law with its own error is judged in Python.
+    assert (compiled.loop.judge._stop_check is not None) == (scenario.controller.law == "ibvs")
+    assert reference.loop.judge._stop_check is None
     assert reference.loop.point_camera._projector is None
     got, expected = compiled.log.columns(), reference.log.columns()
     assert got.keys() == expected.keys() and len(expected["t"]) > 10

@@ -76,8 +76,8 @@ def test_world_form_gives_the_same_initial_condition():
      r"target.points: each point needs 3 coordinates"),
     (("  stop_tolerance: 1.0e-6", "  stop_tolerance: 1.0e-6\n  image_margin: 400"),
      r"simulation.image_margin: must be in \[0, 240\) px, got 400"),
-    (("  gain: 0.5", "  gain: -0.5"), r"controller.gain: must be positive"),
-    (("  gain: 0.5", "  gain: 0.0"), r"controller.gain: must be positive"),
+    (("  gain: 0.5", "  gain: -0.5"), r"controller.gain: -0.5 1/s is outside its range \(0, 1000\]"),
+    (("  gain: 0.5", "  gain: 0.0"), r"controller.gain: 0 1/s is outside its range \(0, 1000\]"),
     (("  depth: current", "  depth: guessed"), r"controller.depth: unknown depth mode 'guessed'"),
     (("  depth: current", "  depth: constant"), r"controller.constant_depth: depth 'constant' needs a positive"),
     (("    integration_scheme: runge_kutta3", "    integration_scheme: rk45"), r"simulation.integrator.integration_scheme: unknown integrator 'rk45'"),
@@ -154,9 +154,10 @@ def test_every_range_is_documented_beside_its_field():
 
 
 @pytest.mark.parametrize("edit,message", [
-    (("  gain: 0.5", "  gain: 1.0e+300"), r"controller.gain: must be positive|controller.gain: 1e300 1/s is outside its range \(0, 10000\] 1/s"),
+    (("  gain: 0.5", "  gain: 1.0e+300"), r"controller.gain: 1e300 1/s is outside its range \(0, 1000\] 1/s"),
+    (("  gain: 0.5", "  gain: 150.0"), r"controller.gain: gain \* period = 150 \* 0.04 = 6 exceeds 4"),
     (("  period: 0.04", "  period: 1.0e+300"), r"controller.period: 1e300 s is outside its range"),
-    (("  period: 0.04", "  period: 1.0e-300"), r"controller.period: 1e-300 s is outside its range 0 or \[1e-6, 1e6\]"),
+    (("  period: 0.04", "  period: 1.0e-300"), r"controller.period: 1e-300 s is outside its range 0 or \[1e-6, 86400\]"),
     (("  duration: 30.0", "  duration: 0.01"), r"controller.period: 0.04 s is longer than simulation.duration \(0.01 s\)"),
     (("  fx: 800.0", "  fx: 1.0e+300"), r"camera.fx: 1e300 px is outside its range \[1, 1e6\] px"),
     (("  width: 640", "  width: 100000"), r"camera.width: 100000 px is outside its range \[1, 20000\] px"),

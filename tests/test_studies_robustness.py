@@ -58,8 +58,8 @@ def test_the_study_metrics_are_the_runs_measured_another_way():
 
 
 def test_unknown_laws_are_refused_and_defaults_keep_the_available_ones():
-    assert check_laws(SHORT, ["ibvs", "pbvs", "hybrid"], requested=False)[0] == ["ibvs"]
-    with pytest.raises(ScenarioError, match="--laws: 'nosuch': .*unknown law 'nosuch'"):
+    assert check_laws(SHORT, ["ibvs", "pbvs", "hybrid"], requested=False)[0] == ["ibvs", "pbvs", "hybrid"]
+    with pytest.raises(ScenarioError, match="--laws: 'nosuch': .*unknown value 'nosuch'"):
         check_laws(SHORT, ["ibvs", "nosuch"], requested=True)
 
 
@@ -67,14 +67,14 @@ def test_cli_writes_the_table_and_refuses_a_bad_law(tmp_path, capsys):
     assert main(["study", "robustness", "tutorial4pts", "--laws", "ibvs,foo", "--out", str(tmp_path)]) == 2
     assert "--laws: 'foo'" in capsys.readouterr().err
     out = tmp_path / "r"
-    assert main(["study", "robustness", "tutorial4pts", "--errors", "0,20", "--trials", "2", "--duration", "6",
-                 "--processes", "1", "--quiet", "--out", str(out)]) == 0
+    assert main(["study", "robustness", "tutorial4pts", "--laws", "ibvs,pbvs", "--errors", "0,20", "--trials", "2",
+                 "--duration", "6", "--processes", "1", "--quiet", "--out", str(out)]) == 0
     md = (out / "robustness.md").read_text()
-    assert "## IBVS" in md and "| 20 |" in md and "RMS total (mm)" in md
+    assert "## IBVS" in md and "## PBVS" in md and "| 20 |" in md and "RMS total (mm)" in md
     data = json.loads((out / "robustness.json").read_text())
-    assert data["laws"] == ["ibvs"] and len(data["runs"]) == 3 and data["errors_percent"] == [0.0, 20.0]
+    assert data["laws"] == ["ibvs", "pbvs"] and len(data["runs"]) == 6 and data["errors_percent"] == [0.0, 20.0]
     csv_lines = (out / "robustness.csv").read_text().splitlines()
-    assert csv_lines[0].startswith("law,error_percent,trials,converged_rate") and len(csv_lines) == 3
+    assert csv_lines[0].startswith("law,error_percent,trials,converged_rate") and len(csv_lines) == 5
     assert (out / "robustness.png").stat().st_size > 20_000
 
 
