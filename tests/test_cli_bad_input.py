@@ -94,14 +94,22 @@ def test_sigint_to_a_rendered_run_keeps_the_log_and_says_interrupted(tmp_path):
     scenario.write_text(endless)
     out = tmp_path / "run"
     exe = Path(sys.executable).with_name("drake-vs")
+    # A shell starts background jobs with SIGINT ignored, and a child inherits that (Python then
+    # installs no KeyboardInterrupt handler): give the CLI the default disposition a terminal has.
     process = subprocess.Popen([str(exe), "simulate", str(scenario), "--out", str(out), "--no-plot"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 300
-    while time.time() < deadline and not _run_started(process):
-        time.sleep(0.5)
-    time.sleep(10.0)  # some frames into the run
-    process.send_signal(signal.SIGINT)
-    stdout, stderr = process.communicate(timeout=300)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        deadline = time.time() + 300
+        while time.time() < deadline and not _run_started(process):
+            time.sleep(0.5)
+        time.sleep(10.0)  # some frames into the run
+        process.send_signal(signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=300)
+    finally:  # never leave the endless run behind
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
     assert process.returncode == 130, stderr
     assert "Traceback" not in stderr
     summary = json.loads((out / "summary.json").read_text())
