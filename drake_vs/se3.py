@@ -281,16 +281,31 @@ def se3_exp_pose_increment(V_C, dt):
     ux, uy, uz = vx * dt, vy * dt, vz * dt
     a2 = ax * ax + ay * ay + az * az
     if scalar_value(a2) < SERIES_ANGLE * SERIES_ANGLE:
-        # Taylor series to a^8 (no sqrt at a = 0, so AutoDiff derivatives stay finite).
-        sh = 0.5 + a2 * (-1.0 / 48.0 + a2 * (1.0 / 3840.0 + a2 * (-1.0 / 645120.0 + a2 / 185794560.0)))
-        ch = 1.0 + a2 * (-1.0 / 8.0 + a2 * (1.0 / 384.0 + a2 * (-1.0 / 46080.0 + a2 / 10321920.0)))
-        c2 = 1.0 / 6.0 + a2 * (-1.0 / 120.0 + a2 * (1.0 / 5040.0 + a2 * (-1.0 / 362880.0 + a2 / 39916800.0)))
+        sh, ch, c2 = exp_coefficients_series(a2)  # no sqrt at a = 0: AutoDiff derivatives stay finite
     else:
         m = scalar_math(a2)
         a = m.sqrt(a2)
         sh = m.sin(0.5 * a) / a  # sin(a/2)/a
         ch = m.cos(0.5 * a)
         c2 = (a - m.sin(a)) / (a2 * a)
+    return increment_from_coefficients(ax, ay, az, ux, uy, uz, sh, ch, c2)
+
+
+def exp_coefficients_series(a2):
+    """``(sin(a/2)/a, cos(a/2), (a - sin a)/a^3)`` as Taylor series in ``a2 = a^2`` to a^8: the
+    coefficients of :func:`se3_exp_pose_increment` below :data:`SERIES_ANGLE` (elementwise for
+    arrays: the batched camera uses it too)."""
+    sh = 0.5 + a2 * (-1.0 / 48.0 + a2 * (1.0 / 3840.0 + a2 * (-1.0 / 645120.0 + a2 / 185794560.0)))
+    ch = 1.0 + a2 * (-1.0 / 8.0 + a2 * (1.0 / 384.0 + a2 * (-1.0 / 46080.0 + a2 / 10321920.0)))
+    c2 = 1.0 / 6.0 + a2 * (-1.0 / 120.0 + a2 * (1.0 / 5040.0 + a2 * (-1.0 / 362880.0 + a2 / 39916800.0)))
+    return sh, ch, c2
+
+
+def increment_from_coefficients(ax, ay, az, ux, uy, uz, sh, ch, c2):
+    """``(q, p)`` tuples of the SE(3) exponential of ``phi = (ax, ay, az)`` (rad) and ``u =
+    (ux, uy, uz)`` (m) from its coefficients ``sh = sin(a/2)/a``, ``ch = cos(a/2)``, ``c2 = (a -
+    sin a)/a^3``: ``q = (ch, sh phi)``, ``p = u + c1 phi x u + c2 phi x (phi x u)``.  Scalars or
+    arrays (elementwise)."""
     c1 = 2.0 * sh * sh  # (1 - cos a)/a^2 = 2 sin^2(a/2)/a^2
     # phi x u and phi x (phi x u)
     cx1 = ay * uz - az * uy

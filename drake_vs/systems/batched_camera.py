@@ -45,7 +45,15 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.projection import DEFAULT_MIN_DEPTH
-from drake_vs.se3 import SERIES_ANGLE, hamilton_product, rotate_by_quaternion, rotation_matrix_entries
+from drake_vs.se3 import (
+    SERIES_ANGLE,
+    exp_coefficients_series,
+    hamilton_product,
+    increment_from_coefficients,
+    rotate_by_quaternion,
+    rotation_matrix_entries,
+)
+from drake_vs.systems.point_camera import pixel_maps
 
 
 def exp_pose_increments(V, dt: float):
@@ -56,24 +64,14 @@ def exp_pose_increments(V, dt: float):
     ux, uy, uz = vx * dt, vy * dt, vz * dt
     a2 = ax * ax + ay * ay + az * az
     series = a2 < SERIES_ANGLE * SERIES_ANGLE
-    sh_s = 0.5 + a2 * (-1.0 / 48.0 + a2 * (1.0 / 3840.0 + a2 * (-1.0 / 645120.0 + a2 / 185794560.0)))
-    ch_s = 1.0 + a2 * (-1.0 / 8.0 + a2 * (1.0 / 384.0 + a2 * (-1.0 / 46080.0 + a2 / 10321920.0)))
-    c2_s = 1.0 / 6.0 + a2 * (-1.0 / 120.0 + a2 * (1.0 / 5040.0 + a2 * (-1.0 / 362880.0 + a2 / 39916800.0)))
+    sh_s, ch_s, c2_s = exp_coefficients_series(a2)
     safe = np.where(series, 1.0, a2)
     a = np.sqrt(safe)
     sh = np.where(series, sh_s, np.sin(0.5 * a) / a)
     ch = np.where(series, ch_s, np.cos(0.5 * a))
     c2 = np.where(series, c2_s, (a - np.sin(a)) / (safe * a))
-    c1 = 2.0 * sh * sh
-    cx1 = ay * uz - az * uy
-    cy1 = az * ux - ax * uz
-    cz1 = ax * uy - ay * ux
-    cx2 = ay * cz1 - az * cy1
-    cy2 = az * cx1 - ax * cz1
-    cz2 = ax * cy1 - ay * cx1
-    p = np.stack((ux + c1 * cx1 + c2 * cx2, uy + c1 * cy1 + c2 * cy2, uz + c1 * cz1 + c2 * cz2), axis=1)
-    q = np.stack((ch, sh * ax, sh * ay, sh * az), axis=1)
-    return q, p
+    q, p = increment_from_coefficients(ax, ay, az, ux, uy, uz, sh, ch, c2)
+    return np.stack(q, axis=1), np.stack(p, axis=1)
 
 
 def compose_poses(poses, q, p):
@@ -174,18 +172,10 @@ class BatchedPointCamera(LeafSystem):
             "depths", n * self.batch, lambda c, out: out.SetFromVector(self._projection.Eval(c)[1]), deps)
         self.visible_output = self.DeclareVectorOutputPort(
             "visible", n * self.batch, lambda c, out: out.SetFromVector(self._projection.Eval(c)[2]), deps)
-        K = intrinsics
-        self._K2_T = K.pixel_jacobian.T.copy()
-        self._principal_point = np.array([K.cx, K.cy])
-        low = -0.5 + self.image_margin
-        high = np.array([K.width - 0.5, K.height - 0.5]) - self.image_margin
-        self._uv_centre = 0.5 * (high + low)
-        self._uv_inverse_half_size = 2.0 / (high - low)
-        if believed_intrinsics is not None:
-            Kb2_inv = np.linalg.inv(believed_intrinsics.pixel_jacobian)
-            self._calibration_A_T = (Kb2_inv @ self._K2_T.T).T.copy()
-            self._calibration_b = Kb2_inv @ (self._principal_point - np.array([believed_intrinsics.cx,
-                                                                                believed_intrinsics.cy]))
+        maps = pixel_maps(intrinsics, self.image_margin, believed_intrinsics)
+        self._K2_T, self._principal_point = maps.K2_T, maps.principal_point
+        self._uv_centre, self._uv_inverse_half_size = maps.uv_centre, maps.uv_inverse_half_size
+        self._calibration_A_T, self._calibration_b = maps.calibration_A_T, maps.calibration_b
 
     def project(self, poses_WC):
         """``(xy (B, N, 2), Z (B, N), visible (B, N) bool)`` for camera poses (B, 7)."""

@@ -44,6 +44,7 @@ the step-size control turns last-bit differences into 1e-8 differences in the st
 from __future__ import annotations
 
 import sys
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
@@ -55,6 +56,42 @@ from drake_vs import kernels
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.projection import DEFAULT_MIN_DEPTH, project_points_unchecked
 from drake_vs.se3 import POSE_VECTOR_SIZE, relative_rotation_and_position
+
+
+class PixelMaps(NamedTuple):
+    """The affine maps a point camera applies to normalized coordinates x (N x 2):
+
+    * pixels ``uv = x @ K2_T + principal_point`` (``K2`` the 2 x 2 pixel Jacobian of the
+      intrinsics);
+    * visibility ``|(uv - uv_centre) * uv_inverse_half_size| <= 1``: the image bounds in pixels
+      (see drake_vs.intrinsics) ``[-0.5, width - 0.5] x [-0.5, height - 0.5]``, less the margin;
+    * what the controller believes: ``x_believed = x @ calibration_A_T + calibration_b``, from
+      ``u = K2 x + c`` for both intrinsics (None without believed intrinsics).
+    """
+
+    K2_T: np.ndarray
+    principal_point: np.ndarray
+    uv_centre: np.ndarray
+    uv_inverse_half_size: np.ndarray
+    calibration_A_T: np.ndarray | None
+    calibration_b: np.ndarray | None
+
+
+def pixel_maps(intrinsics: CameraIntrinsics, image_margin: float,
+               believed_intrinsics: CameraIntrinsics | None = None) -> PixelMaps:
+    """The :class:`PixelMaps` of a camera with ``intrinsics``, an image margin (px) and,
+    optionally, the intrinsics the controller believes."""
+    K = intrinsics
+    K2_T = K.pixel_jacobian.T.copy()
+    principal_point = np.array([K.cx, K.cy])
+    low = -0.5 + image_margin
+    high = np.array([K.width - 0.5, K.height - 0.5]) - image_margin
+    A_T = b = None
+    if believed_intrinsics is not None:
+        Kb2_inv = np.linalg.inv(believed_intrinsics.pixel_jacobian)
+        A_T = (Kb2_inv @ K2_T.T).T.copy()
+        b = Kb2_inv @ (principal_point - np.array([believed_intrinsics.cx, believed_intrinsics.cy]))
+    return PixelMaps(K2_T, principal_point, 0.5 * (high + low), 2.0 / (high - low), A_T, b)
 
 
 @TemplateSystem.define("PointCamera_", T_list=[float, AutoDiffXd], scope=sys.modules[__name__])
@@ -94,21 +131,11 @@ def PointCamera_(T):
                 "depths", n, lambda c, out: out.SetFromVector(self._projection.Eval(c)[1]), deps)
             self.visible_output = self.DeclareVectorOutputPort(
                 "visible", n, lambda c, out: out.SetFromVector(self._projection.Eval(c)[2]), deps)
-            K = intrinsics
-            self._K2_T = K.pixel_jacobian.T.copy()
-            self._principal_point = np.array([K.cx, K.cy])
-            # Image bounds in pixels (see drake_vs.intrinsics): [-0.5, width - 0.5] x [-0.5, height - 0.5],
-            # less the margin.  Visibility tests |(uv - centre) / half_size| <= 1.
-            low = -0.5 + self.image_margin
-            high = np.array([K.width - 0.5, K.height - 0.5]) - self.image_margin
-            self._uv_centre = 0.5 * (high + low)
-            self._uv_inverse_half_size = 2.0 / (high - low)
+            maps = pixel_maps(intrinsics, self.image_margin, believed_intrinsics)
+            self._K2_T, self._principal_point = maps.K2_T, maps.principal_point
+            self._uv_centre, self._uv_inverse_half_size = maps.uv_centre, maps.uv_inverse_half_size
+            self._calibration_A_T, self._calibration_b = maps.calibration_A_T, maps.calibration_b
             self._all_visible = np.ones(n)
-            if believed_intrinsics is not None:
-                # x_believed = A x_true + b, from u = K2 x + c for both intrinsics.
-                Kb2_inv = np.linalg.inv(believed_intrinsics.pixel_jacobian)
-                self._calibration_A_T = (Kb2_inv @ self._K2_T.T).T.copy()
-                self._calibration_b = Kb2_inv @ (self._principal_point - np.array([believed_intrinsics.cx, believed_intrinsics.cy]))
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.p_OP, other.intrinsics, other.min_depth, other.image_margin,
