@@ -115,12 +115,7 @@ def add_servo_controller(builder: DiagramBuilder, parameters: ServoParameters, m
                             f"feed-forward), got '{parameters.law.value}'")
     n = goal.depths.shape[0]
     controller = builder.AddNamedSystem("servo_controller", ServoController(n, parameters, target_points=p_OP))
-    builder.Connect(measurement.features, controller.features_input)
-    builder.Connect(measurement.depths, controller.depths_input)
-    builder.Connect(goal.features_port, controller.desired_features_input)
-    builder.Connect(goal.depths_port, controller.desired_depths_input)
-    if use_validity:
-        builder.Connect(measurement.valid, controller.feature_valid_input)
+    _connect_point_inputs(builder, controller, measurement, goal, use_validity)
     if parameters.uses_pose:
         builder.Connect(pose.pose_CO, controller.pose_input)
         if pose.valid is not None:
@@ -156,13 +151,20 @@ def add_ibvs_controller(builder: DiagramBuilder, parameters: IbvsParameters, mea
     ``tracking``: the tracking law, whose feed-forward and gain ports the caller connects."""
     n = goal.depths.shape[0]
     controller = builder.AddNamedSystem("ibvs_controller", IbvsController(n, parameters, tracking=tracking))
+    _connect_point_inputs(builder, controller, measurement, goal, use_validity)
+    return ControllerPorts(controller, controller.camera_twist_output, controller.interaction_condition_output)
+
+
+def _connect_point_inputs(builder: DiagramBuilder, controller, measurement: Measurement, goal: Goal,
+                          use_validity: bool) -> None:
+    """The inputs every law has (IbvsController and ServoController name them alike): s, Z, s*,
+    Z*, and the features' validity when ``use_validity``."""
     builder.Connect(measurement.features, controller.features_input)
     builder.Connect(measurement.depths, controller.depths_input)
     builder.Connect(goal.features_port, controller.desired_features_input)
     builder.Connect(goal.depths_port, controller.desired_depths_input)
     if use_validity:
         builder.Connect(measurement.valid, controller.feature_valid_input)
-    return ControllerPorts(controller, controller.camera_twist_output, controller.interaction_condition_output)
 
 
 def add_judge(builder: DiagramBuilder, scenario: Scenario, measurement: Measurement, goal: Goal,
