@@ -7,7 +7,7 @@ Quick use::
     result.summary.converged, result.log.error_norm[-1]
 """
 
-import importlib
+from drake_vs._lazy import lazy_exports
 
 # The names below are imported on first use (PEP 562), so that ``import drake_vs.<module>``
 # does not pay for the scenario schema, the loops and the simulation (start-up time).
@@ -18,17 +18,7 @@ _EXPORTS = {
 }
 
 
-def __getattr__(name):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'drake_vs' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 
 __all__ = ["Scenario", "ScenarioError", "SimulationResult", "Verdict", "load_scenario", "scenario_with", "simulate"]

@@ -22,6 +22,8 @@ import os
 import sys
 from pathlib import Path
 
+from drake_vs.cli_arguments import number_in, whole_number
+
 DEFAULT_SCENARIO = "puma_rendered"
 #: Largest region sweep `drake-vs analyze` starts (about 17 min on one process at 50 ms a run).
 MAX_SWEEP_RUNS = 20_000
@@ -62,17 +64,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=None, help="report folder (default: results/<scenario name>/stability)")
     p.add_argument("--no-sweep", action="store_true", help="skip the region-of-attraction sweep")
     p.add_argument("--no-certificate", action="store_true", help="skip the certified region of attraction")
-    p.add_argument("--rolls", type=_whole(1, 361), default=13,
+    p.add_argument("--rolls", type=whole_number(1, 361), default=13,
                    help="grid: rotations about the optical axis from 0 to 180 deg (1 to 361)")
-    p.add_argument("--depths", type=_whole(1, 101), default=7, help="grid: initial/desired depth ratios from 0.6 to 1.8 (1 to 101)")
-    p.add_argument("--samples", type=_whole(0, 100_000), default=0,
+    p.add_argument("--depths", type=whole_number(1, 101), default=7, help="grid: initial/desired depth ratios from 0.6 to 1.8 (1 to 101)")
+    p.add_argument("--samples", type=whole_number(0, 100_000), default=0,
                    help="extra random initial poses (roll, depth, tilt, offset; 0 to 100000)")
-    p.add_argument("--seed", type=_whole(0, 2**63 - 1), default=0, help="seed of the random initial poses")
+    p.add_argument("--seed", type=whole_number(0, 2**63 - 1), default=0, help="seed of the random initial poses")
     p.add_argument("--depth-modes", type=_depth_modes, default="current,desired,mean",
                    help="comma-separated depth modes to sweep (current, desired, mean, constant)")
-    p.add_argument("--tolerance", type=_number(1e-15, 0.1), default=None,
+    p.add_argument("--tolerance", type=number_in(1e-15, 0.1), default=None,
                    help="sweep stop tolerance in [1e-15, 0.1] (default: the scenario's)")
-    p.add_argument("--processes", type=_whole(1, 256), default=None, help="sweep processes (default: all cores)")
+    p.add_argument("--processes", type=whole_number(1, 256), default=None, help="sweep processes (default: all cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
     p = sub.add_parser("compare", help="run each servo law from the same start: compare.json, compare.md, compare.png")
@@ -116,32 +118,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"drake-vs: internal error: {type(error).__name__}: {str(error)[:500]} (run again with "
               "DRAKE_VS_DEBUG=1 for the traceback, and please report it)", file=sys.stderr)
         return 1
-
-
-def _whole(low: int, high: int):
-    """An argparse type: a whole number in [low, high]."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be in [{low}, {high}], got {value}")
-        return value
-    return parse
-
-
-def _number(low: float, high: float):
-    """An argparse type: a finite number in [low, high]."""
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be in [{low:g}, {high:g}], got {text}")
-        return value
-    return parse
 
 
 def _depth_modes(text: str) -> tuple[str, ...]:

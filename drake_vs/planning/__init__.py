@@ -8,7 +8,7 @@ See docs/planning.md and docs/demonstrations.md.
     write_plan(plan, "results/plan_sim1")            # plan.csv, plan.json, plan.png
 """
 
-import importlib
+from drake_vs._lazy import lazy_exports
 
 # Imported on first use (PEP 562): a scenario's schema imports drake_vs.planning.synthetic,
 # and a run that plans nothing should not pay for the planner, the SOCP and SciPy's spatial.
@@ -42,17 +42,7 @@ _EXPORTS = {
 }
 
 
-def __getattr__(name):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'drake_vs.planning' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 __all__ = [
     "Demonstration", "DemonstrationFileError", "Plan", "PlanFileError", "PlanningConfig", "PlanningConfigError",

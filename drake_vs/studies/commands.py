@@ -7,17 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-
-def _whole(low: int, high: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be in [{low}, {high}], got {value}")
-        return value
-    return parse
+from drake_vs.cli_arguments import whole_number
 
 
 def _scheduler(text: str) -> str:
@@ -28,9 +18,9 @@ def _scheduler(text: str) -> str:
 
 def add_executor_arguments(p: argparse.ArgumentParser) -> None:
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--processes", type=_whole(1, 256), default=None,
+    group.add_argument("--processes", type=whole_number(1, 256), default=None,
                        help="local process pool of N workers (default: all cores; 1 runs in this process)")
-    group.add_argument("--dask-local", type=_whole(1, 256), default=None, metavar="N",
+    group.add_argument("--dask-local", type=whole_number(1, 256), default=None, metavar="N",
                        help="a Dask LocalCluster of N single-threaded workers")
     group.add_argument("--scheduler", type=_scheduler, default=None, metavar="URL",
                        help="an existing Dask cluster's scheduler, e.g. tcp://HOST:8786")
@@ -116,8 +106,8 @@ def add_study_parsers(sub) -> None:
                    help="error levels eps in percent (default 0,5,10,20,40,80; 0 is the nominal run)")
     r.add_argument("--laws", type=_law_list, default=None,
                    help="controller.law values (default ibvs,pbvs,hybrid: those this build has)")
-    r.add_argument("--trials", type=_whole(1, 10_000), default=50, help="trials (sign draws) per level (default 50)")
-    r.add_argument("--seed", type=_whole(0, 2**63 - 1), default=0, help="seed of the error signs")
+    r.add_argument("--trials", type=whole_number(1, 10_000), default=50, help="trials (sign draws) per level (default 50)")
+    r.add_argument("--seed", type=whole_number(0, 2**63 - 1), default=0, help="seed of the error signs")
     r.add_argument("--duration", type=float, default=None, metavar="SECONDS",
                    help="override simulation.duration of every run")
     r.add_argument("--out", type=Path, default=None, help="results folder (default: results/<scenario>/robustness)")
