@@ -14,20 +14,28 @@ def pin_to_one_core() -> None:
         pass
 
 
+def unbounded_simulator(loop):
+    """An initialized Simulator of ``loop`` whose RunJudge has the camera-retreat bound lifted
+    (a benchmark's run must not stop early on it)."""
+    from drake_vs.simulation import make_simulator
+
+    simulator = make_simulator(loop)
+    judge = loop.judge
+    judge.set_depth_limit(judge.GetMyMutableContextFromRoot(simulator.get_mutable_context()), 1e9)
+    simulator.Initialize()
+    return simulator
+
+
 def best_run(scenario, duration: float, repeat: int) -> tuple[float, int, object]:
     """(best wall time of Simulator.AdvanceTo(duration), steps, last loop) over ``repeat``
     fresh builds, with the loop's RunJudge (callers disable early stops, e.g. a tolerance of
     0; the camera-retreat bound is lifted here)."""
     from drake_vs.loops import build_loop
-    from drake_vs.simulation import make_simulator
 
     best, steps, loop = float("inf"), 0, None
     for _ in range(repeat):
         loop = build_loop(scenario)
-        simulator = make_simulator(loop)
-        judge = loop.judge
-        judge.set_depth_limit(judge.GetMyMutableContextFromRoot(simulator.get_mutable_context()), 1e9)
-        simulator.Initialize()
+        simulator = unbounded_simulator(loop)
         start = time.perf_counter()
         simulator.AdvanceTo(duration)
         best = min(best, time.perf_counter() - start)

@@ -36,17 +36,15 @@ CHECKOUT = HERE.parent
 
 
 def _advance_cpu(name, duration, changes=None):
+    sys.path.insert(0, str(HERE))
     from drake_vs import load_scenario, scenario_with
     from drake_vs.loops import build_loop
-    from drake_vs.simulation import make_simulator
+
+    from _timing import unbounded_simulator
 
     scenario = scenario_with(load_scenario(name), **{"simulation.duration": duration,
                                                      "simulation.stop_tolerance": 0.0, **(changes or {})})
-    loop = build_loop(scenario)
-    simulator = make_simulator(loop)
-    judge = loop.judge
-    judge.set_depth_limit(judge.GetMyMutableContextFromRoot(simulator.get_mutable_context()), 1e9)
-    simulator.Initialize()
+    simulator = unbounded_simulator(build_loop(scenario))
     start = time.process_time()
     simulator.AdvanceTo(duration)
     return time.process_time() - start

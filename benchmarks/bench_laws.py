@@ -42,7 +42,7 @@ from drake_vs.systems.ibvs_controller import IbvsParameters
 from drake_vs.systems.relative_pose import RelativePose
 from drake_vs.systems.servo_controller import ServoController
 
-from _timing import pin_to_one_core
+from _timing import pin_to_one_core, unbounded_simulator
 
 K = CameraIntrinsics(800.0, 800.0, 319.5, 239.5, 640, 480)
 SQUARE = np.array([[-0.1, -0.1, 0.0], [0.1, -0.1, 0.0], [0.1, 0.1, 0.0], [-0.1, 0.1, 0.0]])
@@ -179,7 +179,6 @@ def scenario_loops(repeat: int, duration: float = 20.0) -> dict:
     """Per sample (s) of tutorial4pts's loop with each law (best of ``repeat`` runs)."""
     from drake_vs.loops import build_loop
     from drake_vs.scenario import load_scenario, scenario_with
-    from drake_vs.simulation import make_simulator
 
     base = scenario_with(load_scenario("tutorial4pts"), **{"simulation.stop_tolerance": 0.0})
     samples = round(duration / base.controller.period) + 1
@@ -187,10 +186,7 @@ def scenario_loops(repeat: int, duration: float = 20.0) -> dict:
     best = {name: np.inf for name in SCENARIO_LAWS}
     for _ in range(repeat):
         for name, loop in loops.items():
-            simulator = make_simulator(loop)
-            judge = loop.judge
-            judge.set_depth_limit(judge.GetMyMutableContextFromRoot(simulator.get_mutable_context()), 1e9)
-            simulator.Initialize()
+            simulator = unbounded_simulator(loop)
             start = time.process_time()
             simulator.AdvanceTo(duration)
             best[name] = min(best[name], (time.process_time() - start) / samples)

@@ -36,7 +36,7 @@ from drake_vs.planning.kinematics import ObjectKinematics
 from drake_vs.planning.socp import StepProgram
 from drake_vs.planning.synthetic import generate_demonstrations, simulation_1
 
-from _timing import pin_to_one_core
+from _timing import pin_to_one_core, unbounded_simulator
 
 
 def _stats(seconds) -> dict:
@@ -110,7 +110,6 @@ def _tracking_costs(repeat: int) -> dict:
     from drake_vs.loops import build_loop
     from drake_vs.scenario import load_scenario, scenario_with
     from drake_vs.scenario_planning import tracking_plan
-    from drake_vs.simulation import make_simulator
 
     base = scenario_with(load_scenario("plan_sim1"), **{"simulation.stop_tolerance": 0.0})
     span = float(tracking_plan(base).t[-1]) + 1.0
@@ -123,10 +122,7 @@ def _tracking_costs(repeat: int) -> dict:
             start = time.process_time()
             loop = build_loop(scenario)
             build.append(time.process_time() - start)
-            simulator = make_simulator(loop)
-            judge = loop.judge
-            judge.set_depth_limit(judge.GetMyMutableContextFromRoot(simulator.get_mutable_context()), 1e9)
-            simulator.Initialize()
+            simulator = unbounded_simulator(loop)
             start = time.process_time()
             simulator.AdvanceTo(span)
             best_cpu = min(best_cpu, time.process_time() - start)
