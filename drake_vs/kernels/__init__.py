@@ -121,19 +121,12 @@ def point_projector(p_OP, intrinsics, min_depth: float, image_margin: float = 0.
     module = active()
     if module is None:
         raise RuntimeError("drake_vs.kernels: the compiled kernels are not active")
-    K = intrinsics
-    K2_T = K.pixel_jacobian.T.copy()
-    principal_point = np.array([K.cx, K.cy])
-    low = -0.5 + image_margin
-    high = np.array([K.width - 0.5, K.height - 0.5]) - image_margin
-    A = b = None
-    if believed_intrinsics is not None:
-        Kb2_inv = np.linalg.inv(believed_intrinsics.pixel_jacobian)
-        A = Kb2_inv @ K2_T.T  # x_believed = A x_true + b
-        b = Kb2_inv @ (principal_point - np.array([believed_intrinsics.cx, believed_intrinsics.cy]))
-    return module.PointProjector(np.asarray(p_OP, dtype=float), K2_T.T.copy(), principal_point,
-                                 0.5 * (high + low), 2.0 / (high - low), float(min_depth), A, b)
+    from drake_vs.intrinsics import pixel_maps
 
+    maps = pixel_maps(intrinsics, image_margin, believed_intrinsics)
+    A = None if maps.calibration_A_T is None else maps.calibration_A_T.T.copy()  # x_believed = A x_true + b
+    return module.PointProjector(np.asarray(p_OP, dtype=float), maps.K2_T.T.copy(), maps.principal_point,
+                                 maps.uv_centre, maps.uv_inverse_half_size, float(min_depth), A, maps.calibration_b)
 
 _DEPTH_MODES = {"current": 0, "desired": 1, "mean": 2, "constant": 3}
 _PSEUDO_INVERSES = {"plain": 0, "damped": 1}

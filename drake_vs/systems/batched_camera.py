@@ -43,7 +43,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from drake_vs.intrinsics import CameraIntrinsics
+from drake_vs.intrinsics import CameraIntrinsics, pixel_maps
 from drake_vs.projection import DEFAULT_MIN_DEPTH
 from drake_vs.se3 import (
     SERIES_ANGLE,
@@ -53,7 +53,6 @@ from drake_vs.se3 import (
     rotate_by_quaternion,
     rotation_matrix_entries,
 )
-from drake_vs.systems.point_camera import pixel_maps
 
 
 def exp_pose_increments(V, dt: float):
