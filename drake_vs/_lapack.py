@@ -1,4 +1,4 @@
-"""SciPy's LAPACK wrappers (``dgesdd``, ...) without importing ``scipy.linalg`` (start-up time).
+"""SciPy's LAPACK and BLAS wrappers (``dgesdd``, ``dgemv``, ...) without importing ``scipy.linalg`` (start-up time).
 
 ``scipy.linalg.lapack.dgesdd`` is the function of the extension module
 ``scipy.linalg._flapack``; importing it through ``scipy.linalg`` also imports SciPy's
@@ -11,14 +11,17 @@ reuses the module loaded here (it is registered under its own name in ``sys.modu
 
 from __future__ import annotations
 
+import importlib
 import importlib.machinery
 import importlib.util
 import sys
 from pathlib import Path
 
 
-def _flapack():
-    name = "scipy.linalg._flapack"
+def _extension(stem: str, fallback: str):
+    """SciPy's extension module ``scipy.linalg.<stem>``, loaded from its file (or through the
+    public module ``scipy.linalg.<fallback>`` if that fails)."""
+    name = f"scipy.linalg.{stem}"
     if name in sys.modules:
         return sys.modules[name]
     try:
@@ -26,7 +29,7 @@ def _flapack():
 
         folder = Path(scipy.__file__).parent / "linalg"
         for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-            path = folder / f"_flapack{suffix}"
+            path = folder / f"{stem}{suffix}"
             if path.is_file():
                 loader = importlib.machinery.ExtensionFileLoader(name, str(path))
                 module = importlib.util.module_from_spec(importlib.util.spec_from_loader(name, loader))
@@ -35,14 +38,14 @@ def _flapack():
                 return module
     except Exception:  # noqa: BLE001  (any failure: the ordinary import below)
         pass
-    from scipy.linalg import lapack
-
-    return lapack
+    return importlib.import_module(f"scipy.linalg.{fallback}")
 
 
-_module = _flapack()
+_module = _extension("_flapack", "lapack")
+_blas = _extension("_fblas", "blas")
 dgesdd = _module.dgesdd
+dgemv = _blas.dgemv
 dposv = _module.dposv
 dsyevd = _module.dsyevd
 
-__all__ = ["dgesdd", "dposv", "dsyevd"]
+__all__ = ["dgemv", "dgesdd", "dposv", "dsyevd"]

@@ -19,6 +19,7 @@ Pseudo-inverses: ``plain`` is the Moore-Penrose inverse; ``damped`` is
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import Enum
 
@@ -181,12 +182,15 @@ def saturate_twist(V_C, max_linear_speed: float | None, max_angular_speed: float
     if np.asarray(twist).dtype == object:  # AutoDiffXd (Linearize): the same factor, differentiated
         return _saturate_autodiff(np.asarray(twist), max_linear_speed, max_angular_speed)
     factor = 1.0
+    # |v| and |w| summed in a fixed order (BLAS's dot may fuse multiply-adds): the compiled law
+    # computes the same bits.
+    vx, vy, vz, wx, wy, wz = (float(entry) for entry in twist)
     if max_linear_speed is not None:
-        n = float(np.linalg.norm(np.asarray(twist[:3], dtype=float)))
+        n = math.sqrt(vx * vx + vy * vy + vz * vz)
         if n > max_linear_speed:
             factor = min(factor, max_linear_speed / n)
     if max_angular_speed is not None:
-        n = float(np.linalg.norm(np.asarray(twist[3:], dtype=float)))
+        n = math.sqrt(wx * wx + wy * wy + wz * wz)
         if n > max_angular_speed:
             factor = min(factor, max_angular_speed / n)
     return twist * factor if factor < 1.0 else twist

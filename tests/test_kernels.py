@@ -131,50 +131,84 @@ def test_interaction_matrix_agrees(rng):
                                    rtol=1e-15, atol=0)
 
 
-def pinv_pair(L, e, kind, damping):
+#: The compiled pseudo-inverse's two SVDs: SciPy's LAPACK (the default, registered at import)
+#: and the one-sided Jacobi fallback.
+SVD_METHODS = ["lapack", "jacobi"]
+
+
+def pinv_pair(L, e, kind, damping, method="lapack"):
     x_py, c_py = pseudo_inverse_apply(L, e, kind, damping)
-    x_c, c_c = native.pseudo_inverse_apply(L, e, kind == PseudoInverse.DAMPED, damping)
+    x_c, c_c = native.pseudo_inverse_apply(L, e, kind == PseudoInverse.DAMPED, damping, jacobi=method == "jacobi")
     return x_py, c_py, x_c, c_c
 
 
+def test_scipy_lapack_is_registered():
+    """The extension runs SciPy's own dgesdd and dgemv (f2py capsules) where SciPy has them."""
+    from drake_vs import _lapack
+
+    assert native.uses_scipy_lapack() == hasattr(_lapack.dgesdd, "_cpointer")
+    with pytest.raises(TypeError):
+        native.use_scipy_lapack("dgesdd", "dgemv")  # not capsules
+    assert native.uses_scipy_lapack() == hasattr(_lapack.dgesdd, "_cpointer")  # a refusal keeps them
+
+
 @pytest.mark.parametrize("kind", list(PseudoInverse))
-def test_pseudo_inverse_agrees_on_random_matrices(rng, kind):
+def test_pseudo_inverse_is_the_python_path_bit_for_bit(rng, kind):
+    """Through SciPy's LAPACK the compiled pseudo-inverse is the Python path's, bit for bit (the
+    same dgesdd on the same column-major copy; SciPy's dgemv computes NumPy's dot here)."""
+    if not native.uses_scipy_lapack():
+        pytest.skip("SciPy's LAPACK capsules are not available: the Jacobi SVD runs")
+    for trial in range(1000):
+        m = 2 * int(rng.integers(3, 20))
+        L = rng.normal(size=(m, 6)) * np.exp(rng.uniform(-2, 2, size=6))
+        if trial % 10 == 0:
+            L[:, int(rng.integers(6))] = 0.0  # rank-deficient: the cutoff branch
+        x_py, c_py, x_c, c_c = pinv_pair(L, rng.normal(size=m), kind, rng.uniform(0.0, 0.5))
+        np.testing.assert_array_equal(x_c, x_py)
+        assert c_c == c_py
+
+
+@pytest.mark.parametrize("method", SVD_METHODS)
+@pytest.mark.parametrize("kind", list(PseudoInverse))
+def test_pseudo_inverse_agrees_on_random_matrices(rng, kind, method):
     for _ in range(1000):
         m = int(rng.integers(6, 40))
         L = rng.normal(size=(m, 6)) * np.exp(rng.uniform(-2, 2, size=6))  # unequal column scales
         e = rng.normal(size=m)
-        x_py, c_py, x_c, c_c = pinv_pair(L, e, kind, rng.uniform(0.0, 0.5))
+        x_py, c_py, x_c, c_c = pinv_pair(L, e, kind, rng.uniform(0.0, 0.5), method)
         # Two backward-stable SVDs agree to about eps * cond.
         assert rel(x_c, x_py) < svd_tolerance(c_py), (c_py, x_c, x_py)
         assert abs(c_c - c_py) < svd_tolerance(c_py) * c_py
 
 
-def test_pseudo_inverse_rank_loss(rng):
+@pytest.mark.parametrize("method", SVD_METHODS)
+def test_pseudo_inverse_rank_loss(rng, method):
     for rank in (1, 3, 5):
         for _ in range(50):
             L = rng.normal(size=(8, rank)) @ rng.normal(size=(rank, 6))
             e = rng.normal(size=8)
-            x_py, c_py, x_c, c_c = pinv_pair(L, e, PseudoInverse.PLAIN, 0.0)
+            x_py, c_py, x_c, c_c = pinv_pair(L, e, PseudoInverse.PLAIN, 0.0, method)
             assert rel(x_c, x_py) < 1e-12  # both drop the null directions
             assert c_py > 1e12 and c_c > 1e12  # numerically singular in both
     L = rng.normal(size=(8, 6))
     L[:, 4] = 0.0  # exactly rank-deficient: sigma_min is exactly 0 in both
-    x_py, c_py, x_c, c_c = pinv_pair(L, rng.normal(size=8), PseudoInverse.PLAIN, 0.0)
+    x_py, c_py, x_c, c_c = pinv_pair(L, rng.normal(size=8), PseudoInverse.PLAIN, 0.0, method)
     assert c_py == c_c == np.inf and rel(x_c, x_py) < 1e-12 and x_c[4] == 0.0
-    x, c = native.pseudo_inverse_apply(np.zeros((8, 6)), np.ones(8), False, 0.0)
+    x, c = native.pseudo_inverse_apply(np.zeros((8, 6)), np.ones(8), False, 0.0, jacobi=method == "jacobi")
     assert c == np.inf and not x.any()
 
 
-def test_pseudo_inverse_wide_and_non_finite(rng):
+@pytest.mark.parametrize("method", SVD_METHODS)
+def test_pseudo_inverse_wide_and_non_finite(rng, method):
     for _ in range(200):
         L, e = rng.normal(size=(4, 6)), rng.normal(size=4)
-        x_py, c_py, x_c, c_c = pinv_pair(L, e, PseudoInverse.PLAIN, 0.0)
+        x_py, c_py, x_c, c_c = pinv_pair(L, e, PseudoInverse.PLAIN, 0.0, method)
         assert rel(x_c, x_py) < svd_tolerance(c_py) and abs(c_c - c_py) < svd_tolerance(c_py) * c_py
     L = rng.normal(size=(8, 6))
     for bad in (np.nan, np.inf):
         L[2, 3] = bad
         with pytest.raises(np.linalg.LinAlgError, match="NaN or infinite"):
-            native.pseudo_inverse_apply(L, np.ones(8), False, 0.0)
+            native.pseudo_inverse_apply(L, np.ones(8), False, 0.0, jacobi=method == "jacobi")
 
 
 def test_saturation_agrees(rng):
@@ -226,6 +260,12 @@ def test_ibvs_law_agrees_with_controller(rng, parameters):
             continue
         assert rel(twist_c, twist_py) < svd_tolerance(c_py), (trial, c_py, twist_c, twist_py)
         assert abs(c_c - c_py) < svd_tolerance(c_py) * c_py  # sigma_min: normwise accurate in LAPACK
+        if native.uses_scipy_lapack():  # the same LAPACK and BLAS: the same bits
+            np.testing.assert_array_equal(twist_c, twist_py)
+            assert c_c == c_py
+        into = np.full(6, np.nan)
+        assert law.update(s, Z, s_star, Z_star, valid_flags if trial % 3 == 1 else None, into) == c_c
+        np.testing.assert_array_equal(into, twist_c)
 
 
 def test_ibvs_law_matches_the_functional_form_with_all_features(rng):
@@ -262,6 +302,11 @@ def test_ibvs_law_rejects_bad_sizes():
         law(np.zeros(8), np.ones(3), np.zeros(8), np.ones(4))
     with pytest.raises(ValueError, match="at least 3 points"):
         native.IbvsLaw(2, 0.5, 0, 0, 0.0, 0.0, 0.0, 0.0)
+    read_only = np.zeros(6)
+    read_only.flags.writeable = False
+    for out in (read_only, np.zeros(5)):
+        with pytest.raises(ValueError, match="twist_out: must be a writable, contiguous array of 6"):
+            law.update(np.zeros(8), np.ones(4), np.zeros(8), np.ones(4), None, out)
 
 
 # ------------------------------------------------------------------ SE(3) hold (FreeCamera)
@@ -484,6 +529,11 @@ def test_whole_runs_agree_with_the_python_path(name, changes):
     # The compiled stop check knows IBVS's image rules; a law with its own error is judged in Python.
     assert (compiled.loop.judge._stop_check is not None) == (scenario.controller.law == "ibvs")
     assert reference.loop.judge._stop_check is None
+    # The compiled IBVS law runs in the regulating controller, sampled or continuous.
+    controller = compiled.loop.controller.system
+    uses_law_kernel = getattr(controller, "_law_kernel", None) is not None
+    assert uses_law_kernel == (scenario.controller.law == "ibvs" and not controller.tracking)
+    assert getattr(reference.loop.controller.system, "_law_kernel", None) is None
     assert reference.loop.point_camera._projector is None
     got, expected = compiled.log.columns(), reference.log.columns()
     assert got.keys() == expected.keys() and len(expected["t"]) > 10

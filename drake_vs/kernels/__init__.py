@@ -21,10 +21,16 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
 ``PointProjector(p_OP, pixel_jacobian, principal_point, uv_centre, uv_inverse_half_size, min_depth, calibration_A=None, calibration_b=None)``
     ``.project(pose_WC, pose_WO) -> (features (2N,), depths (N,), visible (N,))``: PointCamera's
     cache value.  Build it with :func:`point_projector`.
+``use_scipy_lapack(dgesdd_capsule, dgemv_capsule)``, ``uses_scipy_lapack()``
+    the pseudo-inverse's LAPACK: registered at import with SciPy's own routines (f2py
+    ``_cpointer`` capsules), so the compiled law reproduces the Python law bit for bit; without
+    them a one-sided Jacobi SVD (equal to about 1e-15).
 ``IbvsLaw(num_points, gain, depth_mode, pseudo_inverse, damping, max_linear_speed, max_angular_speed, constant_depth)``
     ``law(s, Z, s_star, Z_star, feature_valid=None) -> (twist (6,), condition)``: IbvsController's
     ``law_on`` including the valid mask (``feature_valid > 0.5`` and a finite depth; fewer than 3
     usable points give a zero twist and an infinite condition).
+    ``.update(s, Z, s_star, Z_star, feature_valid, twist_out) -> condition``: the same twist
+    written into ``twist_out`` (a writable contiguous array of 6: the sampled controller's state).
     ``.feature_error(s, s_star, Z, feature_valid=None)``: ``s - s*`` with unusable rows zeroed.
     Build it with :func:`ibvs_law`.
 ``StopCheck(num_points, tolerance, max_depth, local_minimum_factor2, check_local_minimum, stop_on_loss, singular_condition)``
@@ -83,7 +89,19 @@ def _load():
             f"(reinstall with a C++17 compiler, or set {ENV_VAR}=python to silence this)",
             KernelsUnavailableWarning, filename="drake_vs.kernels", lineno=0)
         return None
+    _use_scipy_lapack(_native)
     return _native
+
+
+def _use_scipy_lapack(module) -> None:
+    """Give the extension SciPy's own dgesdd and dgemv, so its pseudo-inverse is the Python
+    path's bit for bit (see src/lapack.hpp); without them it keeps its Jacobi SVD."""
+    from drake_vs import _lapack
+
+    try:
+        module.use_scipy_lapack(_lapack.dgesdd._cpointer, _lapack.dgemv._cpointer)
+    except (AttributeError, ValueError):  # another SciPy layout: the Jacobi SVD (~1e-15 apart)
+        pass
 
 
 #: The extension module, or None (not built, failed to import, or disabled by the environment).

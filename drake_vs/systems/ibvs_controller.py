@@ -56,6 +56,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from drake_vs import kernels
 from drake_vs.control_law import MIN_FEATURES, IbvsParameters, ibvs_twist
 from drake_vs.se3 import TWIST_SIZE, scalar_value
 
@@ -84,20 +85,28 @@ def IbvsController_(T):
                 self.desired_feature_velocity_input = self.DeclareVectorInputPort("desired_feature_velocity", 2 * n)
                 self.gain_input = self.DeclareVectorInputPort("gain", 1)
                 law_inputs += [self.desired_feature_velocity_input, self.gain_input]
+            # The compiled law (float, regulating law only): one call per sample on views of the
+            # inputs.  It runs SciPy's own LAPACK and BLAS (drake_vs.kernels), so it computes the
+            # Python law's bits; the Python law stays the reference (and AutoDiffXd's path).
+            self._law_kernel = None
+            if T is float and not self.tracking and kernels.active() is not None:
+                self._law_kernel = kernels.ibvs_law(n, parameters)
             if parameters.sampled:
                 self._twist_state = self.DeclareDiscreteState(TWIST_SIZE)
                 self._condition_state = self.DeclareDiscreteState(1)
                 self._sample_time_state = self.DeclareDiscreteState(np.full(1, np.nan))
-                self.DeclarePeriodicDiscreteUpdateEvent(parameters.period, 0.0, self._update_twist)
-                self.DeclareInitializationDiscreteUpdateEvent(self._update_twist)
+                update = self._update_twist if self._law_kernel is None else self._update_twist_kernel
+                self.DeclarePeriodicDiscreteUpdateEvent(parameters.period, 0.0, update)
+                self.DeclareInitializationDiscreteUpdateEvent(update)
                 self.camera_twist_output = self.DeclareStateOutputPort("camera_twist", self._twist_state)
                 self.interaction_condition_output = self.DeclareStateOutputPort(
                     "interaction_condition", self._condition_state)
                 self.sample_time_output = self.DeclareStateOutputPort("sample_time", self._sample_time_state)
             else:
                 inputs = {self.input_port_ticket(port.get_index()) for port in law_inputs}
+                calc = self._calc_law if self._law_kernel is None else self._calc_law_kernel
                 self._law_cache = self.DeclareCacheEntry(
-                    "ibvs_law", ValueProducer(allocate=lambda: Value[object](()), calc=self._calc_law), inputs)
+                    "ibvs_law", ValueProducer(allocate=lambda: Value[object](()), calc=calc), inputs)
                 self.camera_twist_output = self.DeclareVectorOutputPort(
                     "camera_twist", TWIST_SIZE,
                     lambda context, out: out.SetFromVector(self._law_cache.Eval(context)[0]),
@@ -160,6 +169,27 @@ def IbvsController_(T):
         def _update_twist(self, context, discrete_state):
             twist, condition = self.compute_law(context)
             discrete_state.get_mutable_vector(self._twist_state).SetFromVector(twist)
+            discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
+            discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
+
+        def _kernel_inputs(self, context):
+            """The law's inputs as views of their values (``EvalBasicVector``: no copy; the
+            compiled law only reads them); ``feature_valid`` None when unconnected."""
+            valid = self.feature_valid_input
+            return (self.features_input.EvalBasicVector(context).get_value(),
+                    self.depths_input.EvalBasicVector(context).get_value(),
+                    self.desired_features_input.EvalBasicVector(context).get_value(),
+                    self.desired_depths_input.EvalBasicVector(context).get_value(),
+                    valid.EvalBasicVector(context).get_value() if valid.HasValue(context) else None)
+
+        def _calc_law_kernel(self, context, value):
+            value.set_value(self._law_kernel(*self._kernel_inputs(context)))
+
+        def _update_twist_kernel(self, context, discrete_state):
+            """:meth:`_update_twist` through the compiled law, the twist written into the state
+            in place."""
+            condition = self._law_kernel.update(
+                *self._kernel_inputs(context), discrete_state.get_mutable_vector(self._twist_state).get_mutable_value())
             discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
             discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
 

@@ -153,7 +153,8 @@ inline void householder_qr_pivoted(double* A, int m, int n, int* perm, double* e
 }
 
 // x = A^+ e for the m x n row-major matrix A and the m-vector e (x has n entries), with the
-// rule of drake_vs.control_law.pseudo_inverse_apply: plain drops singular values at or below
+// rule of drake_vs.control_law.pseudo_inverse_apply (the fallback of lapack.hpp's
+// pseudo_inverse_apply when SciPy's LAPACK is not registered): plain drops singular values at or below
 // max(m, n) eps sigma_max (numpy.linalg.pinv's cutoff); damped weights each singular
 // direction by sigma / (sigma^2 + damping^2) and drops none.
 //
@@ -161,8 +162,8 @@ inline void householder_qr_pivoted(double* A, int m, int n, int* perm, double* e
 //   A^+ e = P sum_j w_j (v_j . Q_1^T e) / sigma_j^2.
 // Wide (m < n): A^T V = W directly (c = m columns), A = V Sigma (W Sigma^-1)^T and
 //   A^+ e = sum_j w_j (v_j . e) / sigma_j^2.
-inline PseudoInverseResult pseudo_inverse_apply(const double* A, int m, int n, const double* e,
-                                                PseudoInverseKind kind, double damping, double* x) {
+inline PseudoInverseResult pseudo_inverse_apply_jacobi(const double* A, int m, int n, const double* e,
+                                                       PseudoInverseKind kind, double damping, double* x) {
   for (int i = 0; i < m * n; ++i) {
     if (!std::isfinite(A[i])) throw NonFiniteMatrixError("the matrix has a NaN or infinite entry");
   }

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <vector>
 
-#include "dense.hpp"
+#include "lapack.hpp"
 
 namespace drake_vs_kernels {
 

@@ -29,6 +29,15 @@ const double* vector_data(const Array& a, py::ssize_t size, const char* name) {
   return a.data();
 }
 
+// The storage of `out` (a writable, C-contiguous float64 array of `size`: an output's or a state's
+// storage), or a ValueError naming it.
+double* writable_data(py::array_t<double>& out, py::ssize_t size, const char* name) {
+  if (out.size() != size || !out.writeable() || !(out.flags() & py::array::c_style))
+    throw py::value_error(std::string(name) + ": must be a writable, contiguous array of " + std::to_string(size) +
+                          " float64 values");
+  return out.mutable_data();
+}
+
 const double* matrix_data(const Array& a, py::ssize_t rows, py::ssize_t cols, const char* name) {
   if (a.ndim() != 2 || a.shape(0) != rows || a.shape(1) != cols) {
     std::string shape;
@@ -110,6 +119,19 @@ class IbvsLaw {
     return py::make_tuple(twist, condition);
   }
 
+  // The same law written into `twist_out` (a writable contiguous array of 6, e.g. a discrete
+  // state's storage); returns the condition number.
+  double update(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star,
+                std::optional<Array> feature_valid, py::array_t<double> twist_out) const {
+    double* twist = writable_data(twist_out, 6, "IbvsLaw.update: twist_out");
+    const double* valid = feature_valid ? vector_data(*feature_valid, n_, "IbvsLaw: feature_valid") : nullptr;
+    return guarded([&] {
+      return k::ibvs_law(n_, vector_data(s, 2 * n_, "IbvsLaw: s"), vector_data(Z, n_, "IbvsLaw: Z"),
+                         vector_data(s_star, 2 * n_, "IbvsLaw: s_star"), vector_data(Z_star, n_, "IbvsLaw: Z_star"),
+                         valid, p_, twist);
+    });
+  }
+
   // s - s* with the rows of unusable features (feature_valid <= 0.5 or depth not finite) zeroed.
   py::array_t<double> feature_error(const Array& s, const Array& s_star, const Array& Z,
                                     std::optional<Array> feature_valid) const {
@@ -136,6 +158,8 @@ class IbvsLaw {
     } catch (const k::NonFiniteMatrixError&) {
       raise_lin_alg_error("IbvsLaw: the interaction matrix has a NaN or infinite entry "
                           "(a depth of 0 or a non-finite feature or depth)");
+    } catch (const k::SvdNotConvergedError& error) {
+      raise_lin_alg_error(std::string("SVD of the interaction matrix did not converge (LAPACK ") + error.what() + ")");
     }
   }
 
@@ -154,19 +178,35 @@ py::array_t<double> interaction_matrix(const Array& s, const Array& Z) {
   return L;
 }
 
-py::tuple pseudo_inverse_apply(const Array& L, const Array& e, bool damped, double damping) {
+py::tuple pseudo_inverse_apply(const Array& L, const Array& e, bool damped, double damping, bool jacobi) {
   if (L.ndim() != 2) throw py::value_error("pseudo_inverse_apply: L must be a 2-D array");
   const int m = static_cast<int>(L.shape(0)), n = static_cast<int>(L.shape(1));
   const double* ed = vector_data(e, m, "pseudo_inverse_apply: e");
   auto x = new_vector(n);
   k::PseudoInverseResult r;
   try {
-    r = k::pseudo_inverse_apply(L.data(), m, n, ed, damped ? k::PseudoInverseKind::kDamped : k::PseudoInverseKind::kPlain,
-                                damping, x.mutable_data());
+    const auto kind = damped ? k::PseudoInverseKind::kDamped : k::PseudoInverseKind::kPlain;
+    r = jacobi ? k::pseudo_inverse_apply_jacobi(L.data(), m, n, ed, kind, damping, x.mutable_data())
+               : k::pseudo_inverse_apply(L.data(), m, n, ed, kind, damping, x.mutable_data());
   } catch (const k::NonFiniteMatrixError&) {
     raise_lin_alg_error("pseudo_inverse_apply: L has a NaN or infinite entry");
+  } catch (const k::SvdNotConvergedError& error) {
+    raise_lin_alg_error(std::string("pseudo_inverse_apply: SVD did not converge (LAPACK ") + error.what() + ")");
   }
   return py::make_tuple(x, r.condition);
+}
+
+// Register SciPy's dgesdd and dgemv (the `_cpointer` capsules of scipy.linalg._flapack.dgesdd
+// and scipy.linalg._fblas.dgemv) so the pseudo-inverse runs the Python path's own routines.
+void use_scipy_lapack(const py::capsule& dgesdd, const py::capsule& dgemv) {
+  auto& routines = k::scipy_lapack();
+  routines.dgesdd = reinterpret_cast<k::DgesddFunction>(PyCapsule_GetPointer(dgesdd.ptr(), PyCapsule_GetName(dgesdd.ptr())));
+  routines.dgemv = reinterpret_cast<k::DgemvFunction>(PyCapsule_GetPointer(dgemv.ptr(), PyCapsule_GetName(dgemv.ptr())));
+  if (!routines.ready()) {
+    PyErr_Clear();  // PyCapsule_GetPointer's error: replaced by the message below
+    routines = k::ScipyLapack{};
+    throw py::value_error("use_scipy_lapack: a capsule holds no function pointer");
+  }
 }
 
 py::tuple se3_exp_increment(const Array& twist, double dt) {
@@ -192,10 +232,9 @@ py::array_t<double> held_pose_at(const Array& held, const Array& twist, double t
 
 // The same into `out` (a writable, C-contiguous float64 array of 7: an output's storage).
 void held_pose_at_into(const Array& held, const Array& twist, double t, py::array_t<double> out) {
-  if (out.size() != 7 || !out.writeable() || !(out.flags() & py::array::c_style))
-    throw py::value_error("held_pose_at_into: out must be a writable, contiguous array of 7 float64 values");
+  double* pose = writable_data(out, 7, "held_pose_at_into: out");
   k::held_pose_at(vector_data(held, 8, "held_pose_at_into: held"), vector_data(twist, 6, "held_pose_at_into: twist"),
-                  t, out.mutable_data());
+                  t, pose);
 }
 
 py::array_t<double> saturate_twist(const Array& twist, double max_linear, double max_angular) {
@@ -256,6 +295,8 @@ PYBIND11_MODULE(_native, m) {
            py::arg("max_linear_speed"), py::arg("max_angular_speed"), py::arg("constant_depth"))
       .def("__call__", &IbvsLaw::call, py::arg("s"), py::arg("Z"), py::arg("s_star"), py::arg("Z_star"),
            py::arg("feature_valid") = py::none())
+      .def("update", &IbvsLaw::update, py::arg("s"), py::arg("Z"), py::arg("s_star"), py::arg("Z_star"),
+           py::arg("feature_valid"), py::arg("twist_out"))
       .def("feature_error", &IbvsLaw::feature_error, py::arg("s"), py::arg("s_star"), py::arg("Z"),
            py::arg("feature_valid") = py::none())
       .def_property_readonly("num_points", &IbvsLaw::num_points);
@@ -268,8 +309,12 @@ PYBIND11_MODULE(_native, m) {
   m.def("last_jacobi_sweeps", [] { return k::last_sweep_count(); },
         "Sweeps of the last one-sided Jacobi SVD in this thread (diagnostics).");
   m.def("interaction_matrix", &interaction_matrix, py::arg("s"), py::arg("Z"));
+  m.def("use_scipy_lapack", &use_scipy_lapack, py::arg("dgesdd"), py::arg("dgemv"),
+        "Run the pseudo-inverse through SciPy's dgesdd and dgemv (f2py `_cpointer` capsules).");
+  m.def("uses_scipy_lapack", [] { return k::scipy_lapack().ready(); },
+        "Whether the pseudo-inverse runs through SciPy's LAPACK (else the Jacobi SVD).");
   m.def("pseudo_inverse_apply", &pseudo_inverse_apply, py::arg("L"), py::arg("e"), py::arg("damped"),
-        py::arg("damping"));
+        py::arg("damping"), py::arg("jacobi") = false);
   m.def("saturate_twist", &saturate_twist, py::arg("twist"), py::arg("max_linear_speed"),
         py::arg("max_angular_speed"));
   m.def("se3_exp_increment", &se3_exp_increment, py::arg("twist"), py::arg("dt"));
