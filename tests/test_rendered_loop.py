@@ -164,9 +164,10 @@ def test_pbvs_through_the_rendered_camera_reaches_the_goal_and_reports_the_pose_
     assert s.final_translation_error < 1e-3 and s.final_rotation_error < 2e-3
     estimate = s.extra["pose_estimate"]
     assert estimate["invalid_rows"] == 0 and estimate["final_reprojection_rms_px"] < 0.1
-    # The judge's own figure (its reason) is below the tolerance.  The law_e log columns of the
-    # rendered arm loop lag the judged sample (3.8e-4 at the end here, 1.4e-4 judged; the ideal
-    # camera's agree): a known logging issue, so the logged value is only bounded loosely.
+    # The last row's law error is the one the judge judged (its reason, printed to 3 digits):
+    # row k holds frame k's error, though the law acts on it a latency after the frame.
     judged = float(s.reason.split("||e|| = ")[1].split(" ")[0])
     assert s.extra["law"] == "pbvs" and judged < DEMO.simulation.stop_tolerance
-    assert s.extra["final_law_error_norm"] < 5 * DEMO.simulation.stop_tolerance
+    assert s.extra["final_law_error_norm"] == pytest.approx(judged, rel=5e-3)
+    law_e = np.column_stack([v for k, v in result.log.columns().items() if k.startswith("law_e")])
+    assert np.linalg.norm(law_e[-1]) == pytest.approx(judged, rel=5e-3)

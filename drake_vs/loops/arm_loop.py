@@ -171,10 +171,14 @@ def add_arm_judge(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, ar
     return judge
 
 
-def add_frame_record(builder: DiagramBuilder, extractor, period: float) -> SampleRecord:
-    """The extractor's record of each frame: what it measured."""
+def add_frame_record(builder: DiagramBuilder, extractor, period: float,
+                     law_signals: dict[str, OutputPort] | None = None) -> SampleRecord:
+    """The extractor's record of each frame: what it measured, and ``law_signals`` (the law's
+    error, the pose estimate's validity: outputs computed from the measurement the extractor
+    holds), so that row k holds the law's error of frame k, the one the judge judged."""
     logs = add_loggers(builder, {"sample_time": extractor.sample_time_output, "features": extractor.features_output,
-                                 "valid": extractor.valid_output, "measured_depths": extractor.depths_output},
+                                 "valid": extractor.valid_output, "measured_depths": extractor.depths_output,
+                                 **(law_signals or {})},
                        period, suffix="_frame_record")
     return SampleRecord(logs.pop("sample_time"), logs)
 
@@ -235,7 +239,10 @@ def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, exte
     if rendered is not None:  # the features are the extractor's record; the true ones are rows
         del rows["features"]
         rows["true_features"] = point_camera.features_output
-        records.append(add_frame_record(builder, rendered.extractor, T))
+        # The law acts (and is judged) on frame k at t_k + latency; at the row times t_k the
+        # extractor still holds frame k - 1, so the law's signals join the frame record.
+        law_signals = {name: rows.pop(name) for name in law_rows(control.controller)}
+        records.append(add_frame_record(builder, rendered.extractor, T, law_signals))
     fast = add_loggers(builder, {"state": arm_plant.state, "torque_command": applied}, robot.torque_period,
                        suffix="_fast_log")
     plan = LogPlan(T, add_loggers(builder, rows, T), records, fast)
