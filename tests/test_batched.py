@@ -1,11 +1,13 @@
 """Batched free-camera runs: each batched system against B copies of its single system, and the
 batched diagram against the single-run diagram (same verdicts, trajectories to 1e-9)."""
 
+import contextlib
 import os
 
 import numpy as np
 import pytest
 
+from drake_vs import kernels
 from drake_vs.analysis.region import SweepSpec, region_runs
 from drake_vs.control_law import IbvsParameters, ibvs_twist
 from drake_vs.intrinsics import CameraIntrinsics
@@ -94,23 +96,59 @@ def test_batched_law_is_the_ibvs_law_per_run(rng, options):
     Z = 0.75 + rng.uniform(-0.2, 0.4, size=(B, 4))
     twists, conditions = batched_ibvs_twists(s, Z, s_star, Z_star, p,
                                              BatchedIbvsController(4, 1, p, s_star, Z_star)._L_star)
-    for b in range(B):
-        twist, condition = ibvs_twist(s[b], Z[b], s_star, Z_star, p.gain, p.depth_mode, p.pseudo_inverse, p.damping,
-                                      p.max_linear_speed, p.max_angular_speed, p.constant_depth)
+    singles = [ibvs_twist(s[b], Z[b], s_star, Z_star, p.gain, p.depth_mode, p.pseudo_inverse, p.damping,
+                          p.max_linear_speed, p.max_angular_speed, p.constant_depth) for b in range(B)]
+    for b, (twist, condition) in enumerate(singles):
         np.testing.assert_allclose(twists[b], twist, rtol=1e-11, atol=1e-14)
         assert conditions[b] == pytest.approx(condition, rel=1e-11)
-    # The system: an initialization update computes every active run's twist, skips the others.
-    controller = BatchedIbvsController(4, B, p, s_star, Z_star)
-    context = controller.CreateDefaultContext()
-    controller.GetInputPort("features").FixValue(context, s.reshape(-1))
-    controller.GetInputPort("depths").FixValue(context, Z.reshape(-1))
+    # The system (compiled law, and the NumPy batch): an initialization update computes every
+    # active run's twist, skips the others.
     active = np.ones(B)
     active[3] = 0
-    controller.GetInputPort("active").FixValue(context, active)
-    update = controller.EvalUniquePeriodicDiscreteUpdate(context)
-    held = update.get_vector(0).get_value().reshape(B, 6)
-    np.testing.assert_allclose(np.delete(held, 3, axis=0), np.delete(twists, 3, axis=0), rtol=1e-14, atol=1e-16)
-    np.testing.assert_array_equal(held[3], np.zeros(6))
+    held = {}
+    for path in ("compiled", "python"):
+        with kernels.python_only() if path == "python" else contextlib.nullcontext():
+            controller = BatchedIbvsController(4, B, p, s_star, Z_star)
+        assert (controller._law_kernel is not None) == (path == "compiled" and kernels.native is not None)
+        context = controller.CreateDefaultContext()
+        controller.GetInputPort("features").FixValue(context, s.reshape(-1))
+        controller.GetInputPort("depths").FixValue(context, Z.reshape(-1))
+        controller.GetInputPort("active").FixValue(context, active)
+        update = controller.EvalUniquePeriodicDiscreteUpdate(context)
+        held[path] = update.get_vector(0).get_value().reshape(B, 6), update.get_vector(1).get_value()
+        np.testing.assert_allclose(np.delete(held[path][0], 3, axis=0), np.delete(twists, 3, axis=0),
+                                   rtol=1e-12, atol=1e-16)
+        np.testing.assert_array_equal(held[path][0][3], np.zeros(6))
+        assert held[path][1][3] == 0.0
+    if kernels.native is not None and kernels.native.uses_scipy_lapack():  # the single-run law's bits
+        for b in np.flatnonzero(active):
+            np.testing.assert_array_equal(held["compiled"][0][b], singles[b][0])
+            assert held["compiled"][1][b] == singles[b][1]
+
+
+def test_batched_law_gives_non_finite_runs_nan(rng):
+    """A run whose features or depths make the law undefined gets a NaN twist and condition (the
+    judge ends it as non-finite), in both paths; the other runs are unaffected."""
+    p = IbvsParameters(gain=0.5, period=0.04)
+    s_star = np.array([-0.13, -0.13, 0.13, -0.13, 0.13, 0.13, -0.13, 0.13])
+    Z_star = np.full(4, 0.75)
+    s = s_star + rng.normal(scale=0.05, size=(3, 8))
+    Z = np.full((3, 4), 0.8)
+    s[0, 3] = np.nan
+    Z[1, 2] = 0.0  # 1/Z infinite
+    for path in ("compiled", "python"):
+        with kernels.python_only() if path == "python" else contextlib.nullcontext():
+            controller = BatchedIbvsController(4, 3, p, s_star, Z_star)
+        context = controller.CreateDefaultContext()
+        controller.GetInputPort("features").FixValue(context, s.reshape(-1))
+        controller.GetInputPort("depths").FixValue(context, Z.reshape(-1))
+        controller.GetInputPort("active").FixValue(context, np.ones(3))
+        update = controller.EvalUniquePeriodicDiscreteUpdate(context)
+        twists, conditions = update.get_vector(0).get_value().reshape(3, 6), update.get_vector(1).get_value()
+        assert np.isnan(twists[:2]).all() and np.isnan(conditions[:2]).all(), path
+        expected, condition = ibvs_twist(s[2], Z[2], s_star, Z_star, p.gain)
+        np.testing.assert_allclose(twists[2], expected, rtol=1e-12)
+        assert conditions[2] == pytest.approx(condition, rel=1e-12)
 
 
 def test_batched_law_on_rank_deficient_matrices_is_the_pseudo_inverse(rng):

@@ -45,6 +45,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from drake_vs import kernels
 from drake_vs.control_law import DepthMode, IbvsParameters, PseudoInverse
 from drake_vs.interaction import _MONOMIALS_TO_ROWS
 from drake_vs.systems.run_judge import LOCAL_MINIMUM_RATIO, SINGULAR_CONDITION, JudgeRules
@@ -120,6 +121,9 @@ class BatchedIbvsController(LeafSystem):
         self.desired_depths = np.asarray(desired_depths, dtype=float)
         self._L_star = batched_interaction_matrices(self.desired_features.reshape(1, -1, 2),
                                                     self.desired_depths[None])[0]
+        # The compiled single-run law looped over the batch (bit for bit the single-run twists; see
+        # drake_vs.kernels), else batched_ibvs_twists (NumPy's batched SVD: equal to ~1e-15).
+        self._law_kernel = kernels.ibvs_law(n, parameters) if kernels.active() is not None else None
         self.features_input = self.DeclareVectorInputPort("features", 2 * n * b)
         self.depths_input = self.DeclareVectorInputPort("depths", n * b)
         self.active_input = self.DeclareVectorInputPort("active", b)
@@ -135,6 +139,14 @@ class BatchedIbvsController(LeafSystem):
         if not active.any():
             return
         n, b = self.num_points, self.batch
+        if self._law_kernel is not None:  # each active run's twist, as the single-run law computes it
+            self._law_kernel.batch_update(
+                self.features_input.EvalBasicVector(context).get_value(),
+                self.depths_input.EvalBasicVector(context).get_value(), self.desired_features, self.desired_depths,
+                self.active_input.EvalBasicVector(context).get_value(),
+                discrete_state.get_mutable_vector(self._twist_state).get_mutable_value(),
+                discrete_state.get_mutable_vector(self._condition_state).get_mutable_value())
+            return
         s = self.features_input.Eval(context).reshape(b, 2 * n)[active]
         Z = self.depths_input.Eval(context).reshape(b, n)[active]
         twists, conditions = batched_ibvs_twists(s, Z, self.desired_features, self.desired_depths, self.parameters,

@@ -5,6 +5,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <limits>
 #include <string>
 
 #include "dense.hpp"
@@ -130,6 +131,39 @@ class IbvsLaw {
                          vector_data(s_star, 2 * n_, "IbvsLaw: s_star"), vector_data(Z_star, n_, "IbvsLaw: Z_star"),
                          valid, p_, twist);
     });
+  }
+
+  // The law on B runs at once (the batched free camera): rows b with active[b] > 0.5 of s (B x 2N),
+  // Z (B x N) against one goal, written into twists_out (B x 6) and conditions_out (B), each row the
+  // single-run law's result bit for bit; a row whose matrix or error is not finite gets NaN twist
+  // and condition.  Inactive rows are left as they are.
+  void batch_update(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star, const Array& active,
+                    py::array_t<double> twists_out, py::array_t<double> conditions_out) const {
+    const py::ssize_t B = active.size();
+    const double* a = active.data();
+    const double* sd = vector_data(s, B * 2 * n_, "IbvsLaw.batch_update: s");
+    const double* zd = vector_data(Z, B * n_, "IbvsLaw.batch_update: Z");
+    const double* ss = vector_data(s_star, 2 * n_, "IbvsLaw.batch_update: s_star");
+    const double* zs = vector_data(Z_star, n_, "IbvsLaw.batch_update: Z_star");
+    double* twists = writable_data(twists_out, B * 6, "IbvsLaw.batch_update: twists_out");
+    double* conditions = writable_data(conditions_out, B, "IbvsLaw.batch_update: conditions_out");
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    for (py::ssize_t b = 0; b < B; ++b) {
+      if (!(a[b] > 0.5)) continue;
+      const double* sb = sd + b * 2 * n_;
+      double* twist = twists + 6 * b;
+      bool finite = true;
+      for (int i = 0; i < 2 * n_; ++i) finite = finite && std::isfinite(sb[i] - ss[i]);
+      try {
+        if (!finite) throw k::NonFiniteMatrixError("non-finite feature error");
+        conditions[b] = k::ibvs_law(n_, sb, zd + b * n_, ss, zs, nullptr, p_, twist);
+      } catch (const k::NonFiniteMatrixError&) {
+        for (int j = 0; j < 6; ++j) twist[j] = nan;
+        conditions[b] = nan;
+      } catch (const k::SvdNotConvergedError& error) {
+        raise_lin_alg_error(std::string("IbvsLaw.batch_update: SVD did not converge (LAPACK ") + error.what() + ")");
+      }
+    }
   }
 
   // s - s* with the rows of unusable features (feature_valid <= 0.5 or depth not finite) zeroed.
@@ -297,6 +331,8 @@ PYBIND11_MODULE(_native, m) {
            py::arg("feature_valid") = py::none())
       .def("update", &IbvsLaw::update, py::arg("s"), py::arg("Z"), py::arg("s_star"), py::arg("Z_star"),
            py::arg("feature_valid"), py::arg("twist_out"))
+      .def("batch_update", &IbvsLaw::batch_update, py::arg("s"), py::arg("Z"), py::arg("s_star"),
+           py::arg("Z_star"), py::arg("active"), py::arg("twists_out"), py::arg("conditions_out"))
       .def("feature_error", &IbvsLaw::feature_error, py::arg("s"), py::arg("s_star"), py::arg("Z"),
            py::arg("feature_valid") = py::none())
       .def_property_readonly("num_points", &IbvsLaw::num_points);
