@@ -67,6 +67,14 @@ centroid (``radius = sqrt(area / pi)``); a dot that was invalid there is searche
 image again (re-acquisition).  The colour classification is computed only inside the windows
 when no dot needs the whole image.
 
+When every dot is tracked in a window and the compiled kernels are active (see
+:mod:`drake_vs.kernels`), the per-frame work runs compiled (``DotTracker``,
+``drake_vs/kernels/src/dots.hpp``): the same classification, blob search and coverage-weighted
+centroid in the same float32 arithmetic, so the centroids and areas are this module's to the
+last bit (tests/test_dots_kernel.py).  A dot it does not find valid (lost, ambiguous, at the
+border or the window edge, merged, area jump) is handed to this module's code, which decides
+and words the reason; full-image searches always run here.
+
 Images that cannot contain dots raise :class:`DotImageError` (a ``ValueError``): zero-size,
 all black, uniform.
 """
@@ -422,12 +430,19 @@ class DotDetector:
         params: detector parameters (defaults: :class:`DotDetectorParams`).
     """
 
-    def __init__(self, colors, params: DotDetectorParams | None = None):
+    def __init__(self, colors, params: DotDetectorParams | None = None, compiled: bool = True):
         self.params = params or DotDetectorParams()
         self.colors = check_dot_colors(colors, self.params)
         self.colors.flags.writeable = False
         self.num_dots = self.colors.shape[0]
         self._projection = _hue_projection(dot_hues(self.colors))
+        self._tracker = _compiled_tracker(self._projection, self.params) if compiled else None
+
+    @property
+    def compiled(self) -> bool:
+        """Whether tracking frames run the compiled ``DotTracker`` (decided at construction:
+        ``compiled=True`` and :func:`drake_vs.kernels.active`)."""
+        return self._tracker is not None
 
     def classify(self, rgb) -> np.ndarray:
         """Colour labels (h, w) int8 of an (h, w, 3|4) uint8 region (see :func:`classify_colors`)."""
@@ -455,20 +470,23 @@ class DotDetector:
         else:
             windows = tracking_windows(previous, (H, W), params)
         full = windows[:, 0] < 0
+        centroids = np.full((n, 2), np.nan)
+        areas = np.full(n, np.nan)
+        tracked = np.zeros(n, dtype=bool)  # measured by the compiled tracker
+        regions = None
         if full.any():
             labels = self.classify(image)
             regions = self._colour_boxes(labels)
+        elif self._tracker is not None:  # compiled; the dots it did not find valid are decided below
+            centroids, areas, tracked = self._tracker.track(image, windows, previous.areas)
+            labels = None if tracked.all() else self._window_labels(image, windows)
         else:  # classify only inside the windows, grown by the blob measurement's padding
-            labels = np.full((H, W), -1, dtype=np.int8)
-            pad = _pad(params)
-            for r0, r1, c0, c1 in windows:
-                r0, c0, r1, c1 = max(r0 - pad, 0), max(c0 - pad, 0), min(r1 + pad, H), min(c1 + pad, W)
-                labels[r0:r1, c0:c1] = self.classify(image[r0:r1, c0:c1])
-            regions = None
-        centroids = np.full((n, 2), np.nan)
-        areas = np.full(n, np.nan)
+            labels = self._window_labels(image, windows)
         reasons = []
         for k in range(n):
+            if tracked[k]:
+                reasons.append("")
+                continue
             region = regions[k] if full[k] else tuple(int(x) for x in windows[k])
             prev_area = previous.areas[k] if previous is not None and previous.valid[k] else None
             u, v, area, reason = _find_dot(image, labels, k, region, self.colors, params, prev_area,
@@ -481,6 +499,17 @@ class DotDetector:
             a.flags.writeable = False
         return DotDetections(centroids=centroids, areas=areas, valid=valid, reasons=tuple(reasons),
                              searched_full_image=full)
+
+    def _window_labels(self, image, windows):
+        """Colour labels of the tracking windows grown by the blob measurement's padding (-1
+        elsewhere)."""
+        H, W = image.shape[:2]
+        labels = np.full((H, W), -1, dtype=np.int8)
+        pad = _pad(self.params)
+        for r0, r1, c0, c1 in windows:
+            r0, c0, r1, c1 = max(r0 - pad, 0), max(c0 - pad, 0), min(r1 + pad, H), min(c1 + pad, W)
+            labels[r0:r1, c0:c1] = self.classify(image[r0:r1, c0:c1])
+        return labels
 
     def _colour_boxes(self, labels):
         """Per colour, the bounding box (r0, r1, c0, c1) of its pixels in a full-image label map
@@ -496,6 +525,21 @@ class DotDetector:
             else:
                 boxes.append((0, 0, 0, 0))
         return boxes
+
+
+def _compiled_tracker(projection, params: DotDetectorParams):
+    """The compiled ``DotTracker`` for these constants, or None when the kernels are not active."""
+    from drake_vs import kernels
+
+    module = kernels.active()
+    if module is None:
+        return None
+    p = params
+    return module.DotTracker(projection, float(p.min_saturation), float(p.min_value),
+                             math.cos(math.radians(p.hue_tolerance_deg)),
+                             max(1, int(math.floor(p.min_saturation * p.min_value))), float(p.min_area),
+                             float(p.max_area), int(p.edge_band), int(p.border_margin), int(p.merge_distance),
+                             float(p.max_area_change))
 
 
 def detect_dots(image, colors, params: DotDetectorParams | None = None,

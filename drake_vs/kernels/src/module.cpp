@@ -16,6 +16,8 @@
 namespace py = pybind11;
 namespace k = drake_vs_kernels;
 
+void bind_dots(py::module_& m);  // dots_bindings.cpp
+
 namespace {
 
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
@@ -242,6 +244,7 @@ class StopCheck {
 
 PYBIND11_MODULE(_native, m) {
   m.doc() = "Compiled per-sample numerics of drake_vs (see drake_vs.kernels).";
+  bind_dots(m);
   py::class_<PointProjector>(m, "PointProjector")
       .def(py::init<const Array&, const Array&, const Array&, const Array&, const Array&, double,
                     std::optional<Array>, std::optional<Array>>(),
