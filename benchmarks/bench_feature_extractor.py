@@ -6,7 +6,9 @@ Reports the median wall time per frame (one core) of:
 
 * dot extraction on 640x480 synthetic images (5 anti-aliased dots of radius ~12 px moving a few
   pixels per frame, shading and noise): ``DotDetector.detect`` in tracking mode (windows
-  around the previous centroids) and in full-frame mode (no previous frame), and one
+  around the previous centroids) on the Python path and compiled (kernels ``DotTracker``; the
+  worst centroid difference between the two is printed), in full-frame mode (no previous
+  frame), and one
   ``FeatureExtractor`` sample through Drake (forced unrestricted update + reading its outputs);
 * rendering one colour frame with ``RgbdSensor`` + ``RenderEngineVtk`` at 640x480 and 320x240
   (the camera moves between frames so that every frame is rendered), and colour + depth.
@@ -63,16 +65,28 @@ def median_ms(times):
     return 1e3 * float(np.median(times))
 
 
-def bench_extractor(frames):
-    detector = DotDetector(COLORS)
+def bench_tracking(frames, compiled):
+    """Per-frame wall times (s) of DotDetector.detect in tracking mode, and the detections."""
+    detector = DotDetector(COLORS, compiled=compiled)
+    assert detector.compiled == compiled, "the compiled kernels are not active"
     previous = detector.detect(frames[0])
-    tracking, full = [], []
+    times, found = [], []
     for image in frames[1:]:
         start = time.perf_counter()
-        found = detector.detect(image, previous)
-        tracking.append(time.perf_counter() - start)
-        assert found.valid.all(), found.summary()
-        previous = found
+        previous = detector.detect(image, previous)
+        times.append(time.perf_counter() - start)
+        assert previous.valid.all(), previous.summary()
+        found.append(previous)
+    return times, found
+
+
+def bench_extractor(frames):
+    detector = DotDetector(COLORS)
+    python_times, python_found = bench_tracking(frames, compiled=False)
+    compiled_times, compiled_found = (bench_tracking(frames, compiled=True) if detector.compiled
+                                      else ([float("nan")], python_found))
+    worst = max(float(np.max(np.abs(a.centroids - b.centroids))) for a, b in zip(python_found, compiled_found))
+    tracking, full = compiled_times if detector.compiled else python_times, []
     for image in frames[: max(30, len(frames) // 4)]:
         start = time.perf_counter()
         found = detector.detect(image)
@@ -92,6 +106,8 @@ def bench_extractor(frames):
         fe.GetOutputPort("valid").Eval(context)
         system.append(time.perf_counter() - start)
     return {"tracking_ms": median_ms(tracking), "full_frame_ms": median_ms(full),
+            "tracking_python_ms": median_ms(python_times), "tracking_compiled_ms": median_ms(compiled_times),
+            "compiled_vs_python_worst_px": worst,
             "tracking_p90_ms": 1e3 * float(np.percentile(tracking, 90)), "leaf_system_sample_ms": median_ms(system)}
 
 
@@ -147,6 +163,8 @@ def main(argv=None):
     extractor = bench_extractor(synthetic_frames(args.frames))
     render = {f"{w}x{h}": bench_render(w, h, max(args.render_frames, 30)) for w, h in ((640, 480), (320, 240))}
     rows = [
+        ("track 5 dots in windows, 640x480, Python path", extractor["tracking_python_ms"]),
+        ("track 5 dots in windows, 640x480, compiled", extractor["tracking_compiled_ms"]),
         ("extract 5 dots, tracking (windows), 640x480", extractor["tracking_ms"]),
         ("  (90th percentile)", extractor["tracking_p90_ms"]),
         ("extract 5 dots, full frame, 640x480", extractor["full_frame_ms"]),
@@ -158,7 +176,8 @@ def main(argv=None):
     ]
     print(f"{'median wall time per frame':50s} {'ms':>8s}")
     for name, value in rows:
-        print(f"{name:50s} {value:8.2f}")
+        print(f"{name:50s} {value:8.3f}")
+    print(f"compiled vs Python tracking: worst centroid difference {extractor['compiled_vs_python_worst_px']:.1e} px")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"extractor": extractor, "render": render}, f, indent=2)
