@@ -1,4 +1,4 @@
-"""Rendered cameras: Drake's RgbdSensor with the VTK render engine, built from the same
+"""Rendered cameras: Drake's RgbdSensor with the VTK (default) or GL render engine, built from the same
 :class:`~drake_vs.intrinsics.CameraIntrinsics` as the ideal PointCamera.
 
 The camera is described by Drake's ``CameraConfig`` (:func:`camera_config`), whose
@@ -20,17 +20,31 @@ images follow a :class:`~drake_vs.intrinsics.CameraIntrinsics` exactly.
 from __future__ import annotations
 
 from pydrake.common.schema import Transform
-from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams
+from pydrake.geometry import MakeRenderEngineGl, MakeRenderEngineVtk, RenderEngineGlParams, RenderEngineVtkParams
 from pydrake.math import RigidTransform
 from pydrake.systems.sensors import CameraConfig, CameraInfo, RgbdSensor
 
 from drake_vs.intrinsics import CameraIntrinsics
+from drake_vs.scenario.errors import ScenarioError
 
+#: The render engines a rendered camera can use (``sensor.renderer``), and the default.
+RENDERERS = ("vtk", "gl")
 RENDERER = "vtk"
+#: Drake's class name of each engine (CameraConfig.renderer_class).
+RENDERER_CLASSES = {"vtk": "RenderEngineVtk", "gl": "RenderEngineGl"}
 
 #: Offset (px, both axes) between Drake's CameraInfo pinhole model and where RenderEngineVtk
 #: draws (pydrake 1.58, measured): rendered pixel index = K projection - VTK_PIXEL_OFFSET.
 VTK_PIXEL_OFFSET = 0.5
+#: The same offset for RenderEngineGl (pydrake 1.58, measured in benchmarks/bench_renderers.py:
+#: with it, GL's dot centroids are within 0.1 px of VTK's; without it, 0.4-0.7 px off).
+GL_PIXEL_OFFSET = 0.5
+PIXEL_OFFSETS = {"vtk": VTK_PIXEL_OFFSET, "gl": GL_PIXEL_OFFSET}
+
+
+class RendererUnavailable(ScenarioError):
+    """The scenario's render engine cannot be created here (RenderEngineGl without an X
+    display); a ScenarioError, so the command line reports it as one (exit status 2)."""
 
 
 def render_camera_info(intrinsics: CameraIntrinsics, pixel_offset: float = VTK_PIXEL_OFFSET) -> CameraInfo:
@@ -51,24 +65,50 @@ def render_camera_info(intrinsics: CameraIntrinsics, pixel_offset: float = VTK_P
                       center_x=float(intrinsics.cx) + pixel_offset, center_y=float(intrinsics.cy) + pixel_offset)
 
 
-def add_vtk_renderer(scene_graph, name: str = RENDERER) -> str:
-    """Register a headless VTK render engine (software EGL; no display needed)."""
-    if not scene_graph.HasRenderer(name):
-        scene_graph.AddRenderer(name, MakeRenderEngineVtk(RenderEngineVtkParams()))
-    return name
+def add_renderer(scene_graph, kind: str = RENDERER) -> str:
+    """Register the render engine ``kind`` (``vtk`` or ``gl``) under the name ``kind``; returns
+    the name.
+
+    ``vtk`` is headless (VTK over EGL, no display).  ``gl`` is RenderEngineGl, which in pydrake
+    1.58 opens an X display through GLX (it has no EGL backend): without ``DISPLAY`` it raises
+    :class:`RendererUnavailable` saying how to run it under Xvfb.  Under X, one process should
+    render with one of the two: a VTK (EGL) render before a GL one makes X fail the GLX
+    context (``BadAccess``, the process exits), GL before VTK makes VTK's eglMakeCurrent fail.
+    """
+    if kind not in RENDERERS:
+        raise ValueError(f"unknown renderer '{kind}'; expected one of {', '.join(RENDERERS)}")
+    if scene_graph.HasRenderer(kind):
+        return kind
+    if kind == "vtk":
+        engine = MakeRenderEngineVtk(RenderEngineVtkParams())
+    else:
+        try:
+            engine = MakeRenderEngineGl(RenderEngineGlParams())
+        except RuntimeError as error:
+            raise RendererUnavailable(
+                "sensor.renderer: gl needs an X display (pydrake's RenderEngineGl uses GLX; it has no "
+                "headless EGL mode): run under Xvfb, e.g. `apt-get install xvfb` and "
+                "`xvfb-run -a drake-vs simulate ...`, or use the headless default sensor.renderer: vtk. "
+                f"Drake said: {error}") from error
+    scene_graph.AddRenderer(kind, engine)
+    return kind
 
 
 def camera_config(intrinsics: CameraIntrinsics, X_PC: RigidTransform, renderer: str = RENDERER, depth: bool = True,
                   fps: float = 30.0, near: float = 0.02, far: float = 10.0,
-                  pixel_offset: float = VTK_PIXEL_OFFSET) -> CameraConfig:
+                  pixel_offset: float | None = None) -> CameraConfig:
     """Drake's ``CameraConfig`` of a camera with frame C at ``X_PC`` in its parent frame whose
-    images follow ``intrinsics`` (the principal point shifted by ``pixel_offset``, see
-    :func:`render_camera_info`); clipping and depth range ``[near, far]`` (m)."""
+    images follow ``intrinsics`` (the principal point shifted by ``pixel_offset``, by default
+    the measured offset of the engine, see :func:`render_camera_info`); clipping and depth range
+    ``[near, far]`` (m); rendered by the engine :func:`add_renderer` registered as ``renderer``
+    (``vtk`` or ``gl``)."""
+    if pixel_offset is None:
+        pixel_offset = PIXEL_OFFSETS[renderer]
     info = render_camera_info(intrinsics, pixel_offset)
     return CameraConfig(
         width=info.width(), height=info.height(), focal=CameraConfig.FocalLength(x=info.focal_x(), y=info.focal_y()),
         center_x=info.center_x(), center_y=info.center_y(), clipping_near=near, clipping_far=far, z_near=near,
-        z_far=far, X_PB=Transform(X_PC), renderer_name=renderer, renderer_class="RenderEngineVtk", fps=fps,
+        z_far=far, X_PB=Transform(X_PC), renderer_name=renderer, renderer_class=RENDERER_CLASSES[renderer], fps=fps,
         rgb=True, depth=depth)
 
 

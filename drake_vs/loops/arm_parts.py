@@ -2,7 +2,7 @@
 
 * :func:`add_arm_plant`: the MultibodyPlant with the Puma 560 (and the target model when it is
   rendered), its camera and target frames, and their poses (ArmFramePoses);
-* :func:`add_rendered_camera`: Drake's RgbdSensor on VTK and the dot FeatureExtractor;
+* :func:`add_rendered_camera`: Drake's RgbdSensor (VTK or GL) and the dot FeatureExtractor;
 * :func:`add_resolved_rate`: differential IK of the camera twist and the commanded joint
   trajectory ``[q_d; qdot_d]``;
 * :func:`add_joint_computed_torque`: Drake's inverse dynamics with PD joint-space control;
@@ -32,7 +32,7 @@ from drake_vs import puma560
 from drake_vs.arm_model import EYE_IN_HAND, ArmModel, add_arm_with_frames
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.loops.protocol import Goal, Measurement, RenderedCamera
-from drake_vs.rendering import add_vtk_renderer, camera_config, make_rgbd_sensor
+from drake_vs.rendering import add_renderer, camera_config, make_rgbd_sensor
 from drake_vs.scenario import RobotConfig, SensorConfig
 from drake_vs.systems.arm_frame_poses import ArmFramePoses
 from drake_vs.systems.feature_extractor import FeatureExtractor
@@ -89,7 +89,7 @@ def add_rendered_camera(builder: DiagramBuilder, arm_plant: ArmPlantPorts, mount
     sampling it every ``period``; depths from the depth image or, with ``depth_source: model``,
     the ``model_depths`` port, sampled with the frame."""
     plant, scene_graph = arm_plant.plant, arm_plant.scene_graph
-    renderer = add_vtk_renderer(scene_graph)
+    renderer = add_renderer(scene_graph, sensor.renderer)
     if mount.kind == EYE_IN_HAND:
         flange = puma560.flange_frame(plant, arm_plant.model_instance)
         parent_id = plant.GetBodyFrameIdOrThrow(flange.body().index())

@@ -22,6 +22,8 @@ RANGES = {"pixel_noise": Range(0, 100, unit="px"), "noise_seed": Range(0, 2**63 
 CALIBRATION_RANGES = {"fx_scale": Range(1e-3, 1e3), "fy_scale": Range(1e-3, 1e3),
                       "cx_offset": Range(-1e5, 1e5, unit="px"), "cy_offset": Range(-1e5, 1e5, unit="px")}
 DEPTH_SOURCES = ("image", "model")
+#: The render engines (drake_vs.rendering.RENDERERS; not imported: scenarios load without pydrake).
+RENDERERS = ("vtk", "gl")
 
 
 @dataclass
@@ -66,6 +68,8 @@ class SensorConfig:
         depth_source: rendered: ``image`` (depths measured in the rendered depth image at each
             dot) or ``model`` (the true depths, as a pose estimate of the known target would
             give; skips rendering the depth image, about 3 ms a frame).
+        renderer: rendered: Drake's render engine, ``vtk`` (RenderEngineVtk, headless) or
+            ``gl`` (RenderEngineGl: needs an X display, e.g. Xvfb; see docs/rendering.md).
         latency: rendered: seconds from a frame to the command computed from it (the image
             processing time); 0 means the command of frame k comes one frame later.
         saved_frames: rendered: fractions of the run (0 = start, 1 = end) whose camera
@@ -78,6 +82,7 @@ class SensorConfig:
     noise_seed: int = 0
     calibration_error: CalibrationErrorConfig = field(default_factory=CalibrationErrorConfig)
     depth_source: str = "image"
+    renderer: str = "vtk"
     latency: float = 0.001
     saved_frames: list[float] = field(default_factory=lambda: [0.0, 0.5, 1.0])
 
@@ -95,6 +100,8 @@ class SensorConfig:
             where.field("noise_seed").fail(f"must be >= 0, got {self.noise_seed}")
         if self.depth_source not in DEPTH_SOURCES:
             where.field("depth_source").fail(f"unknown '{self.depth_source}'; expected 'image' or 'model'")
+        if self.renderer not in RENDERERS:
+            where.field("renderer").fail(f"unknown renderer '{self.renderer}'; expected 'vtk' or 'gl'")
         if not self.pixel_noise >= 0:
             where.field("pixel_noise").fail(f"must be >= 0 px, got {self.pixel_noise}")
         if any(not 0.0 <= f <= 1.0 for f in self.saved_frames):
