@@ -27,6 +27,11 @@ Visual computed torque (``robot.control: visual_computed_torque``)::
 
     ... point_camera ─features, depths─► visual_computed_torque ─actuation─► torque_saturation ─► plant
 
+An extrinsic calibration error (``sensor.calibration_error.extrinsic_rotation_deg``, eye-to-hand)
+gives the controller its own ArmModel, whose camera frame sits at the believed ``X_WC``: the
+differential IK (or the visual computed torque) maps the twist through it, while the plant,
+``arm_frame_poses``, the camera and the judge keep the true one.
+
 Rows are logged once per frame period (features, camera and target poses, plant state,
 applied torque, camera Jacobian condition); the IK's and the extractor's records hold what
 each frame decided; two more loggers record the plant state and the torque command at the
@@ -75,6 +80,7 @@ from drake_vs.scenario import (
     Geometry,
     Scenario,
     ScenarioError,
+    believed_camera_mount,
     believed_intrinsics,
     checked_transform,
     make_intrinsics,
@@ -120,19 +126,23 @@ class ArmControl:
 
 def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, q0: np.ndarray, arm_plant,
                     measurement: Measurement, goal: Goal, delay: float, continuous_torque_law: bool,
-                    geometry: Geometry, intrinsics, believed, tracking: TrackingParts | None = None) -> ArmControl:
+                    geometry: Geometry, intrinsics, believed, tracking: TrackingParts | None = None,
+                    believed_arm: ArmModel | None = None) -> ArmControl:
     """Resolved rate (the law's twist through differential IK and joint computed torque) or
     visual computed torque, per ``robot.control``.  The law (``controller.law``) is evaluated
     when the IK samples it: continuous (period 0), without the exact-hold discretization (the
     IK holds joint rates, not the camera twist).  ``tracking``: the tracking law on the plan's
-    feed-forward and gain (resolved rate, law ibvs only)."""
+    feed-forward and gain (resolved rate, law ibvs only).  ``believed_arm``: the arm model the
+    IK or the visual computed torque maps the twist through (the believed camera mount; None:
+    ``arm``)."""
+    controller_arm = arm if believed_arm is None else believed_arm
     robot, T = scenario.robot, scenario.controller.period
     if tracking is not None and not robot.resolved_rate:
         scenario.where("robot.control").fail("tracking a plan (planning.track) needs robot.control: resolved_rate "
                                              "(the tracking law commands a twist); set planning.track: none to "
                                              "regulate with visual computed torque")
     if not robot.resolved_rate:
-        law = add_visual_computed_torque(builder, arm, robot, measurement, goal, arm_plant.state,
+        law = add_visual_computed_torque(builder, controller_arm, robot, measurement, goal, arm_plant.state,
                                          continuous_torque_law)
         controller = ControllerPorts(law, law.camera_twist_output, law.interaction_condition_output)
         return ArmControl(controller, law.actuation_output, not continuous_torque_law, None, [],
@@ -143,7 +153,7 @@ def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, 
                          arm_plant.camera_pose, arm_plant.target_pose, tracking=tracking is not None)
     if tracking is not None:
         connect_tracking(builder, controller.system, tracking)
-    resolved_rate = add_resolved_rate(builder, arm, robot, q0, controller.camera_twist, T, delay)
+    resolved_rate = add_resolved_rate(builder, controller_arm, robot, q0, controller.camera_twist, T, delay)
     torque_command = add_joint_computed_torque(builder, arm, robot.kp, robot.kd, robot.ki, arm_plant.state,
                                                resolved_rate.desired_state)
     ik = resolved_rate.ik
@@ -192,6 +202,9 @@ def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, exte
     intrinsics, believed = make_intrinsics(scenario), believed_intrinsics(scenario)
     p_OP = target_points(scenario)
     arm = ArmModel(robot.camera_mount(scenario.where("robot")), robot.joint_limits())
+    # The controller's own model only for an extrinsic error (else the very same model).
+    believed_arm = ArmModel(believed_camera_mount(scenario), robot.joint_limits()) \
+        if scenario.sensor.calibration_error.has_extrinsic_error() else arm
     q0 = robot.q_initial()
     geometry = arm_geometry(scenario, arm, q0)
     T, sensor = scenario.controller.period, scenario.sensor
@@ -216,7 +229,7 @@ def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, exte
     else:
         goal = add_goal(builder, *desired_measurement(geometry, p_OP, intrinsics, believed))
     control = add_arm_control(builder, scenario, arm, q0, arm_plant, measurement, goal, delay, continuous_torque_law,
-                              geometry, intrinsics, believed, tracking)
+                              geometry, intrinsics, believed, tracking, believed_arm)
     torque_limits = robot.torque_limit_scale * arm.torque_limits
     plant_holds_torque = robot.discrete_plant and abs(robot.plant_time_step - robot.torque_period) < 1e-12
     applied, saturated = add_torque_saturation(

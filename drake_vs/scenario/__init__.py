@@ -25,6 +25,7 @@ from drake_vs.scenario.poses import Geometry, PosesConfig, checked_transform
 from drake_vs.scenario.robot import RobotConfig
 from drake_vs.scenario.schema import (
     Scenario,
+    believed_camera_mount,
     believed_intrinsics,
     derive_geometry,
     ibvs_parameters,
@@ -38,7 +39,7 @@ from drake_vs.scenario.target import TargetConfig
 
 __all__ = [
     "CalibrationErrorConfig", "CameraConfig", "ControllerConfig", "DemonstrationsConfig", "Geometry",
-    "PlanningSection", "PosesConfig", "RobotConfig", "Scenario", "ScenarioError", "SensorConfig", "SimulationConfig", "TargetConfig", "Where", "believed_intrinsics",
+    "PlanningSection", "PosesConfig", "RobotConfig", "Scenario", "ScenarioError", "SensorConfig", "SimulationConfig", "TargetConfig", "Where", "believed_camera_mount", "believed_intrinsics",
     "checked_transform", "derive_geometry", "ibvs_parameters", "load_scenario", "make_intrinsics", "planning_config",
     "planning_workcell",
     "resolve_scenario_path", "scenario_from_yaml", "scenario_to_yaml", "scenario_with", "servo_parameters",

@@ -6,12 +6,14 @@ involve more than one section."""
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
 
+from drake_vs.arm_model import EYE_TO_HAND, Mount
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.scenario.camera import CameraConfig
 from drake_vs.scenario.controller import ControllerConfig
 from drake_vs.scenario.demonstrations import DemonstrationsConfig
-from drake_vs.scenario.errors import Where
+from drake_vs.scenario.errors import ScenarioError, Where
 from drake_vs.scenario.planning import PlanningSection, validate_planning_sections
 from drake_vs.scenario.poses import Geometry, PosesConfig, check_points_in_front, checked_transform
 from drake_vs.scenario.robot import RobotConfig
@@ -56,9 +58,11 @@ class Scenario:
                              resolved_rate_arm=self.robot is not None and self.robot.resolved_rate)
         validate_planning_sections(self)
         if self.robot is None:
+            self._check_extrinsic_error()
             self.poses.validate(self.where("poses"), p_OP)
             return
         self.robot.validate(self.where("robot"))
+        self._check_extrinsic_error()
         if not self.robot.resolved_rate and self.controller.law != "ibvs":
             self.where("controller.law").fail(
                 f"'{self.controller.law}' needs robot.control: resolved_rate (visual computed torque is an "
@@ -73,6 +77,20 @@ class Scenario:
         X_CO = checked_transform(self.where("poses.X_CO_desired"), p.X_CO_desired)
         check_points_in_front(self.where("poses.X_CO_desired"), X_CO, p_OP)
 
+    def _check_extrinsic_error(self) -> None:
+        """``sensor.calibration_error.extrinsic_rotation_deg`` is the believed pose of a world-fixed
+        camera: it needs an eye-to-hand arm."""
+        if not self.sensor.calibration_error.has_extrinsic_error():
+            return
+        where = self.where("sensor.calibration_error.extrinsic_rotation_deg")
+        value = self.sensor.calibration_error.extrinsic_rotation_deg
+        if self.robot is None:
+            where.fail(f"{value}: an extrinsic error needs an eye-to-hand arm (robot.mount: eye_to_hand); a free "
+                       "camera is moved by its own twist in C, there is no camera-to-base transform to misbelieve")
+        if self.robot.mount != EYE_TO_HAND:
+            where.fail(f"{value}: an extrinsic error is the believed camera-to-base transform X_WC of an eye-to-hand "
+                       f"camera; robot.mount: {self.robot.mount} has none (a hand-eye X_EC error is not modelled)")
+
 
 # ----------------------------------------------------------------- derived quantities
 
@@ -85,6 +103,21 @@ def make_intrinsics(scenario: Scenario) -> CameraIntrinsics:
 def believed_intrinsics(scenario: Scenario) -> CameraIntrinsics:
     """The intrinsics the controller believes (the true ones with the calibration error)."""
     return scenario.sensor.calibration_error.believed(make_intrinsics(scenario))
+
+
+def believed_camera_mount(scenario: Scenario) -> Mount:
+    """The camera mount the controller believes: ``robot``'s mount with, for an extrinsic error,
+    ``X_WC_believed = X_WC * Rot(r)`` (see :class:`~drake_vs.scenario.sensor.CalibrationErrorConfig`);
+    the true mount itself (``robot.camera_mount``) when there is none."""
+    robot = scenario.robot
+    if robot is None:
+        raise ScenarioError(f"{scenario.source}: robot: this scenario has no robot section")
+    mount = robot.camera_mount(scenario.where("robot"))
+    error = scenario.sensor.calibration_error
+    if not error.has_extrinsic_error():
+        return mount
+    R = RotationMatrix(error.extrinsic_rotation())
+    return Mount(mount.kind, mount.X_parent_C @ RigidTransform(R), mount.X_parent_O)
 
 
 def target_points(scenario: Scenario) -> np.ndarray:

@@ -18,24 +18,54 @@ SENSOR_KINDS = ("ideal", "rendered")
 RANGES = {"pixel_noise": Range(0, 100, unit="px"), "noise_seed": Range(0, 2**63 - 1),
           "saved_frames": Range(0, 1)}
 #: A believed focal length within a factor 1000 of the true one; a principal point off by at
-#: most 1e5 px.
+#: most 1e5 px; a believed camera orientation off by at most 180 deg about each camera axis.
 CALIBRATION_RANGES = {"fx_scale": Range(1e-3, 1e3), "fy_scale": Range(1e-3, 1e3),
-                      "cx_offset": Range(-1e5, 1e5, unit="px"), "cy_offset": Range(-1e5, 1e5, unit="px")}
+                      "cx_offset": Range(-1e5, 1e5, unit="px"), "cy_offset": Range(-1e5, 1e5, unit="px"),
+                      "extrinsic_rotation_deg": Range(-180, 180, unit="deg")}
 DEPTH_SOURCES = ("image", "model")
 
 
 @dataclass
 class CalibrationErrorConfig:
-    """How the intrinsics the controller believes differ from the true (``camera``) ones:
-    ``fx_believed = fx_scale * fx``, ``cx_believed = cx + cx_offset`` (px), likewise y."""
+    """How what the controller believes about the camera differs from the truth.
+
+    Intrinsics (any scenario): ``fx_believed = fx_scale * fx``, ``cx_believed = cx + cx_offset``
+    (px), likewise y.
+
+    Extrinsics (eye-to-hand arms only): ``extrinsic_rotation_deg = [rx, ry, rz]`` is a rotation
+    vector r (degrees; its direction the axis, its norm the angle) expressed in the camera
+    frame C (x right, y down, z along the optical axis).  The controller believes the camera
+    to be at ``X_WC_believed = X_WC * Rot(r)``: at its true position, turned by r about its own
+    centre.  The camera that projects or renders stays at ``robot.X_WC``; the differential IK
+    (or the visual computed torque) maps the law's twist to the joints through the believed
+    pose, so the arm realizes the commanded relative twist ``[v; w]`` turned into
+    ``[R v; R w]`` (``R = Rot(r)``, believed-to-true).  The features and a pose estimate are
+    measured in C itself, so they do not change."""
 
     fx_scale: float = 1.0
     fy_scale: float = 1.0
     cx_offset: float = 0.0
     cy_offset: float = 0.0
+    extrinsic_rotation_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     def is_none(self) -> bool:
+        """No error of the intrinsics (the extrinsic one aside: see :meth:`has_extrinsic_error`)."""
         return (self.fx_scale, self.fy_scale, self.cx_offset, self.cy_offset) == (1.0, 1.0, 0.0, 0.0)
+
+    def has_extrinsic_error(self) -> bool:
+        return any(float(x) != 0.0 for x in self.extrinsic_rotation_deg)
+
+    def extrinsic_rotation(self) -> np.ndarray:
+        """``R = Rot(r)`` (3 x 3, believed camera frame to true camera frame), the identity when
+        there is no extrinsic error."""
+        r = np.radians(np.asarray(self.extrinsic_rotation_deg, dtype=float))
+        angle = float(np.linalg.norm(r))
+        if angle == 0.0:
+            return np.eye(3)
+        from pydrake.common.eigen_geometry import AngleAxis
+        from pydrake.math import RotationMatrix
+
+        return RotationMatrix(AngleAxis(angle, r / angle)).matrix()
 
     def believed(self, K: CameraIntrinsics) -> CameraIntrinsics:
         """The believed intrinsics given the true ``K`` (``K`` itself when there is no error)."""
@@ -48,7 +78,15 @@ class CalibrationErrorConfig:
         for name in ("fx_scale", "fy_scale"):
             if not getattr(self, name) > 0:
                 where.field(name).fail(f"must be positive, got {getattr(self, name)}")
+        if len(self.extrinsic_rotation_deg) != 3:
+            where.field("extrinsic_rotation_deg").fail(
+                f"needs a rotation vector [rx, ry, rz] (deg, in the camera frame), got "
+                f"{short_repr(self.extrinsic_rotation_deg)}")
         check_ranges(self, where, CALIBRATION_RANGES)
+        angle = float(np.linalg.norm(self.extrinsic_rotation_deg))
+        if angle > 180.0:
+            where.field("extrinsic_rotation_deg").fail(
+                f"a rotation of {angle:.6g} deg: give the same rotation with an angle of at most 180 deg")
 
 
 @dataclass
@@ -62,7 +100,8 @@ class SensorConfig:
             ``target.points``).
         pixel_noise: rendered: standard deviation (px) of Gaussian noise on each centroid.
         noise_seed: seed of that noise (a run is reproducible).
-        calibration_error: the controller's belief about the intrinsics.
+        calibration_error: the controller's belief about the intrinsics (and, eye-to-hand,
+            about the camera's orientation in the world).
         depth_source: rendered: ``image`` (depths measured in the rendered depth image at each
             dot) or ``model`` (the true depths, as a pose estimate of the known target would
             give; skips rendering the depth image, about 3 ms a frame).
