@@ -89,6 +89,17 @@ def _percent_list(text: str) -> list[float]:
     return values
 
 
+def _degree_list(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated angles in degrees such as 0,1,2,5, got {text!r}") \
+            from None
+    if not values or any(not 0 <= v <= 180 for v in values):
+        raise argparse.ArgumentTypeError(f"rotation angles must be in [0, 180] deg, got {text!r}")
+    return values
+
+
 def _law_list(text: str) -> list[str]:
     laws = [v.strip() for v in text.split(",") if v.strip()]
     if not laws:
@@ -100,10 +111,15 @@ def add_study_parsers(sub) -> None:
     p = sub.add_parser("study", help="studies over many runs: robustness (to calibration errors)")
     studies = p.add_subparsers(dest="study", required=True)
     r = studies.add_parser("robustness", help="robustness of each law to calibration errors of the intrinsics "
-                                              "(the seed's Table 6.1): robustness.md, .csv, .json, .png")
+                                              "(the seed's Table 6.1) and, eye-to-hand, of the camera's orientation "
+                                              "(Table 6.3): robustness.md, .csv, .json, .png")
     r.add_argument("scenario", help="scenario file or shipped name (free camera or arm)")
     r.add_argument("--errors", type=_percent_list, default=None, metavar="PERCENTS",
                    help="error levels eps in percent (default 0,5,10,20,40,80; 0 is the nominal run)")
+    r.add_argument("--extrinsic-errors", type=_degree_list, default=None, metavar="DEGREES",
+                   help="eye-to-hand only: extrinsic error levels, the believed camera-to-base transform turned by "
+                        "this many degrees about a random axis per trial (0 is the nominal run); alone, the study "
+                        "has no intrinsic levels unless --errors is also given")
     r.add_argument("--laws", type=_law_list, default=None,
                    help="controller.law values (default ibvs,pbvs,hybrid: those this build has)")
     r.add_argument("--trials", type=whole_number(1, 10_000), default=50, help="trials (sign draws) per level (default 50)")
@@ -121,6 +137,7 @@ def study_command(args) -> int:
     from drake_vs.studies.robustness import (
         DEFAULT_ERRORS_PERCENT,
         DEFAULT_LAWS,
+        check_extrinsic,
         robustness_markdown,
         run_robustness,
         write_robustness,
@@ -129,9 +146,13 @@ def study_command(args) -> int:
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
         scenario = scenario_with(scenario, **{"simulation.duration": args.duration})
+    if args.extrinsic_errors:
+        check_extrinsic(scenario)  # before the results folder is made
     out = results_folder(args.out, scenario.name, "robustness")
-    study = run_robustness(scenario, args.laws or DEFAULT_LAWS, args.errors or DEFAULT_ERRORS_PERCENT, args.trials,
-                           args.seed, executor_from(args), progress=not args.quiet, laws_requested=args.laws is not None)
+    errors = args.errors if args.errors is not None else [] if args.extrinsic_errors else DEFAULT_ERRORS_PERCENT
+    study = run_robustness(scenario, args.laws or DEFAULT_LAWS, errors, args.trials, args.seed, executor_from(args),
+                           progress=not args.quiet, laws_requested=args.laws is not None,
+                           extrinsic_deg=args.extrinsic_errors)
     written = write_robustness(study, out)
     print(robustness_markdown(study))
     print(f"wrote      {', '.join(str(p) for p in written)}")

@@ -12,6 +12,16 @@ true, only what the controller (and a pose estimator) believes changes.  The goa
 showing: the desired features are what the true camera sees at the goal, read through the
 believed intrinsics.
 
+**Extrinsic error model** (eye-to-hand scenarios, ``--extrinsic-errors``, degrees; the seed's
+Table 6.3 case).  At level ``theta`` the controller believes the world-fixed camera turned by
+``theta`` about a unit axis ``a_j`` (in the camera frame C) drawn per trial from
+``numpy.random.default_rng([seed, 1])`` (uniform on the sphere; trial j has the same axis at
+every level and for every law): ``sensor.calibration_error.extrinsic_rotation_deg = theta a_j``,
+``X_WC_believed = X_WC Rot(theta a_j)``.  Only the IK's model of the camera-to-base transform
+changes (the camera, the features, the pose estimate and the goal stay true).  The extrinsic
+levels are a block of their own (one factor at a time: the intrinsics stay true there); both
+blocks share the nominal runs.
+
 **Metrics** per law and level (means over the trials):
 
 * convergence rate (fraction of trials with the verdict ``converged``);
@@ -21,7 +31,10 @@ believed intrinsics.
   held at its end), and the total RMS ``sqrt(rms_x^2 + rms_y^2 + rms_z^2)`` (the convention of
   the seed's Table 6.1);
 * final image error (px): the mean distance of the points, as the true camera sees them at the
-  end, from where it sees them at the goal (computed from the poses, so for any law).
+  end, from where it sees them at the goal (computed from the poses, so for any law);
+* extrinsic runs: the base offset (mm), ``|X_WC_believed p_CO(final) - p_WO(final)|``: how far
+  from the object's true position in the world (base) frame the controller would place it at
+  the end from what its camera sees (what a position controller would act on; Table 6.3).
 
 The laws are ``controller.law`` values (an override per run): a law the scenario schema does not
 know is refused before any run.
@@ -66,6 +79,30 @@ def check_laws(scenario: Scenario, laws, requested: bool) -> tuple[list[str], li
 def trial_signs(trials: int, seed: int) -> np.ndarray:
     """(trials, 4) signs +-1 of the fx, fy, cx, cy errors."""
     return np.where(np.random.default_rng(seed).random((trials, 4)) < 0.5, -1.0, 1.0)
+
+
+def trial_axes(trials: int, seed: int) -> np.ndarray:
+    """(trials, 3) unit axes (in the camera frame) of the extrinsic rotation errors, uniform on
+    the sphere; a stream of its own (``default_rng([seed, 1])``), so adding extrinsic levels
+    leaves the intrinsic signs as they were."""
+    a = np.random.default_rng([seed, 1]).normal(size=(trials, 3))
+    return a / np.linalg.norm(a, axis=1, keepdims=True)
+
+
+def extrinsic_overrides(theta_deg: float, axis) -> dict:
+    """The ``sensor.calibration_error`` of an extrinsic error of ``theta_deg`` about ``axis``."""
+    return {"sensor.calibration_error.extrinsic_rotation_deg":
+            [float(theta_deg * a) for a in np.asarray(axis, dtype=float)]}
+
+
+def check_extrinsic(scenario: Scenario) -> None:
+    """Extrinsic errors need an eye-to-hand arm (the believed camera-to-base transform)."""
+    robot = scenario.robot
+    if robot is None or robot.mount != "eye_to_hand":
+        has = "a free camera" if robot is None else f"robot.mount: {robot.mount}"
+        raise ScenarioError(f"--extrinsic-errors: {scenario.name} has {has}; an extrinsic error rotates the "
+                            "believed camera-to-base transform X_WC of an eye-to-hand arm (robot.mount: eye_to_hand, "
+                            "e.g. puma_eye_to_hand)")
 
 
 def calibration_overrides(scenario: Scenario, eps: float, signs) -> dict:
@@ -116,7 +153,21 @@ def trajectory_metrics(result, run, nominal=None) -> dict:
     for i, a in enumerate(AXES):
         out[f"rms_{a}_mm"] = float(rms[i])
     out["rms_total_mm"] = float(np.sqrt((rms ** 2).sum()))
+    scenario = loop.scenario
+    if scenario.robot is not None and scenario.robot.mount == "eye_to_hand":
+        out["base_offset_mm"] = base_offset(scenario, log.pose_CO[-1]) * 1e3
     return out
+
+
+def base_offset(scenario: Scenario, pose_CO) -> float:
+    """|X_WC_believed p_CO - X_WC p_CO| (m): the object's position in the world (base) frame as
+    the controller computes it from the camera (the true ``p_CO``), against the true one
+    (``X_WC p_CO = p_WO``; exactly 0 without an extrinsic error)."""
+    from drake_vs.scenario import believed_camera_mount
+
+    p_CO = np.asarray(pose_CO[4:], dtype=float)
+    X_WC = scenario.robot.camera_mount(scenario.where("robot")).X_parent_C
+    return float(np.linalg.norm(believed_camera_mount(scenario).X_parent_C @ p_CO - X_WC @ p_CO))
 
 
 def nominal_trajectory(result, run) -> dict:
@@ -138,6 +189,8 @@ class RobustnessStudy:
     trials: int
     seed: int
     unavailable: list[str] = field(default_factory=list)
+    #: Extrinsic error levels (deg; with 0), or empty: no extrinsic block.
+    extrinsic_deg: list[float] = field(default_factory=list)
     records: list[dict] = field(default_factory=list)
     nominal: dict = field(default_factory=dict)
     rows: list[dict] = field(default_factory=list)
@@ -148,9 +201,15 @@ class RobustnessStudy:
         return scenario_with(self.scenario, **{"controller.law": law}) if law != self.scenario.controller.law \
             else self.scenario
 
+    @property
+    def blocks(self) -> list[str]:
+        """``intrinsic`` and/or ``extrinsic``: the error kinds studied."""
+        return (["intrinsic"] if self.errors_percent else []) + (["extrinsic"] if self.extrinsic_deg else [])
+
     def runs(self) -> list[Run]:
         """Every non-nominal run (law x level > 0 x trial), their metrics against the nominal runs."""
         signs = trial_signs(self.trials, self.seed)
+        axes = trial_axes(self.trials, self.seed)
         runs = []
         for law in self.laws:
             nominal = self.nominal[law]
@@ -165,40 +224,72 @@ class RobustnessStudy:
                                     params={"law": law, "error_percent": eps_percent, "trial": j,
                                             "signs": "".join("+" if s > 0 else "-" for s in signs[j])},
                                     metrics=metrics))
+            for theta in self.extrinsic_deg:
+                if theta == 0:
+                    continue
+                for j in range(self.trials):
+                    overrides = {"controller.law": law, **extrinsic_overrides(theta, axes[j])}
+                    runs.append(Run(key=f"{law}/ext{theta:g}/{j}", scenario=self.scenario, overrides=overrides,
+                                    params={"law": law, "error_percent": 0.0, "extrinsic_deg": theta, "trial": j,
+                                            "signs": "", "axis": [float(a) for a in axes[j]]},
+                                    metrics=metrics))
         return runs
 
     def summarize(self) -> None:
+        """One row per law, block and level (the nominal run is level 0 of each block).  With an
+        extrinsic block every row also has ``block``, ``extrinsic_deg`` and ``base_offset_mm``."""
         by = {}
         for record in self.records:
-            by.setdefault((record["param.law"], record["param.error_percent"]), []).append(record)
+            key = (record["param.law"], record["param.error_percent"], record.get("param.extrinsic_deg", 0.0))
+            by.setdefault(key, []).append(record)
+        extrinsic = bool(self.extrinsic_deg)
+        levels = [("intrinsic", eps, 0.0) for eps in self.errors_percent] + \
+            [("extrinsic", 0.0, theta) for theta in self.extrinsic_deg]
+        metrics = [f"steady_{a}_mm" for a in AXES] + [f"rms_{a}_mm" for a in AXES] + \
+            ["rms_total_mm", "final_image_error_px"] + (["base_offset_mm"] if extrinsic else [])
         rows = []
         for law in self.laws:
-            for eps in self.errors_percent:
-                sel = by.get((law, eps), [])
-                row = {"law": law, "error_percent": eps, "trials": len(sel),
+            for block, eps, theta in levels:
+                sel = by.get((law, eps, theta), [])
+                row = {"law": law, **({"block": block} if extrinsic else {}), "error_percent": eps,
+                       **({"extrinsic_deg": theta} if extrinsic else {}), "trials": len(sel),
                        "converged_rate": sum(r["verdict"] == "converged" for r in sel) / max(len(sel), 1)}
-                for name in [f"steady_{a}_mm" for a in AXES] + [f"rms_{a}_mm" for a in AXES] + \
-                        ["rms_total_mm", "final_image_error_px"]:
+                for name in metrics:
                     values = [r.get(f"metric.{name}") for r in sel]
                     values = [v for v in values if v is not None and math.isfinite(v)]
                     row[name] = float(np.mean(values)) if values else float("nan")
                 row["failed"] = sum(bool(r.get("error")) for r in sel)
+                if extrinsic:  # after "failed": the intrinsic-only columns keep their order
+                    row["base_offset_mm"] = row.pop("base_offset_mm")
                 rows.append(row)
         self.rows = rows
 
+    def block_rows(self, law: str, block: str) -> list[dict]:
+        return [r for r in self.rows if r["law"] == law and r.get("block", "intrinsic") == block]
+
 
 def run_robustness(scenario: Scenario, laws, errors_percent, trials: int, seed: int, executor=None, progress=True,
-                   laws_requested: bool = False) -> RobustnessStudy:
-    """Run the study (nominal runs first, in this process; then the rest on ``executor``)."""
+                   laws_requested: bool = False, extrinsic_deg=None) -> RobustnessStudy:
+    """Run the study (nominal runs first, in this process; then the rest on ``executor``).
+    ``errors_percent``: the intrinsic levels (empty: no intrinsic block, with
+    ``extrinsic_deg``); ``extrinsic_deg``: the extrinsic levels (degrees; eye-to-hand only)."""
     from drake_vs.studies import LocalPool, run_sweep
 
+    extrinsic = sorted(set(float(e) for e in (extrinsic_deg or ())))
+    if extrinsic:
+        check_extrinsic(scenario)
+        if 0.0 not in extrinsic:
+            extrinsic = [0.0] + extrinsic
     laws, unavailable = check_laws(scenario, laws, laws_requested)
     errors = sorted(set(float(e) for e in errors_percent))
-    if 0.0 not in errors:
+    if not errors and not extrinsic:
+        raise ScenarioError("--errors: no error level to study")
+    if errors and 0.0 not in errors:
         errors = [0.0] + errors
-    study = RobustnessStudy(scenario, laws, errors, trials, seed, unavailable)
+    study = RobustnessStudy(scenario, laws, errors, trials, seed, unavailable, extrinsic_deg=extrinsic)
+    nominal_params = {"error_percent": 0.0, **({"extrinsic_deg": 0.0} if extrinsic else {}), "trial": 0, "signs": ""}
     nominal_runs = [Run(key=f"{law}/0/0", scenario=scenario, overrides={"controller.law": law},
-                        params={"law": law, "error_percent": 0.0, "trial": 0, "signs": ""}, metrics=nominal_trajectory)
+                        params={"law": law, **nominal_params}, metrics=nominal_trajectory)
                     for law in laws]
     nominal = run_sweep(nominal_runs, LocalPool(1), progress=False)
     for law, record in zip(laws, nominal.records):
@@ -222,35 +313,60 @@ _HEADER = ("| error (%) | converged | steady x (mm) | steady y (mm) | steady z (
            "RMS z (mm) | RMS total (mm) | final image error (px) |")
 
 
+_EXTRINSIC_HEADER = ("| rotation (deg) | converged | steady x (mm) | steady y (mm) | steady z (mm) | RMS x (mm) | "
+                     "RMS y (mm) | RMS z (mm) | RMS total (mm) | final image error (px) | base offset (mm) |")
+_ROW_METRICS = ("steady_x_mm", "steady_y_mm", "steady_z_mm", "rms_x_mm", "rms_y_mm", "rms_z_mm", "rms_total_mm",
+                "final_image_error_px")
+
+
 def robustness_markdown(study: RobustnessStudy) -> str:
     s = study.scenario
-    lines = [f"# Robustness to calibration errors: `{s.name}`", "",
-             f"All four intrinsics believed as (1 + s_i eps) times the true ones, signs s_i drawn per trial "
-             f"(seed {study.seed}); {study.trials} trials per level, eps = 0 the nominal run.  Steady-state error: "
-             "|p_CO(final) - p_CO*| per axis of the camera frame; RMS: p_CO against the nominal run over the "
-             "trajectory; total RMS = sqrt(sum of the squared axis RMS) (the seed's Table 6.1 convention).", ""]
+    lines = [f"# Robustness to calibration errors: `{s.name}`", ""]
+    if study.errors_percent:
+        lines += [f"Intrinsic errors: all four intrinsics believed as (1 + s_i eps) times the true ones, signs s_i "
+                  f"drawn per trial (seed {study.seed}); {study.trials} trials per level, eps = 0 the nominal run.", ""]
+    if study.extrinsic_deg:
+        lines += [f"Extrinsic errors: the world-fixed camera believed turned by theta about a random unit axis (in "
+                  f"the camera frame) drawn per trial (seed {study.seed}), X_WC_believed = X_WC Rot(theta a_j); "
+                  f"{study.trials} trials per level, theta = 0 the nominal run; the intrinsics stay true.  Base "
+                  "offset: |X_WC_believed p_CO(final) - p_WO(final)|, where the controller would place the object "
+                  "in the base frame (the seed's Table 6.3).", ""]
+    lines += ["Steady-state error: |p_CO(final) - p_CO*| per axis of the camera frame; RMS: p_CO against the nominal "
+              "run over the trajectory; total RMS = sqrt(sum of the squared axis RMS) (the seed's Table 6.1 "
+              "convention).", ""]
     if study.unavailable:
         lines += [f"Not run: {', '.join(study.unavailable)} (not a `controller.law` of this build).", ""]
     for law in study.laws:
-        lines += [f"## {law.upper()}", "", _HEADER, "|" + "---|" * 10]
-        for row in (r for r in study.rows if r["law"] == law):
-            lines.append(f"| {row['error_percent']:g} | {100 * row['converged_rate']:.0f}% ({row['trials']}) | "
-                         + " | ".join(_num(row[k]) for k in ("steady_x_mm", "steady_y_mm", "steady_z_mm", "rms_x_mm",
-                                                              "rms_y_mm", "rms_z_mm", "rms_total_mm",
-                                                              "final_image_error_px")) + " |")
-        lines.append("")
+        if study.errors_percent:
+            lines += [f"## {law.upper()}", "", _HEADER, "|" + "---|" * 10]
+            for row in study.block_rows(law, "intrinsic"):
+                lines.append(f"| {row['error_percent']:g} | {100 * row['converged_rate']:.0f}% ({row['trials']}) | "
+                             + " | ".join(_num(row[k]) for k in _ROW_METRICS) + " |")
+            lines.append("")
+        if study.extrinsic_deg:
+            lines += [f"## {law.upper()}: extrinsic rotation error", "", _EXTRINSIC_HEADER, "|" + "---|" * 11]
+            for row in study.block_rows(law, "extrinsic"):
+                lines.append(f"| {row['extrinsic_deg']:g} | {100 * row['converged_rate']:.0f}% ({row['trials']}) | "
+                             + " | ".join(_num(row[k]) for k in _ROW_METRICS + ("base_offset_mm",)) + " |")
+            lines.append("")
     lines += [f"{len(study.records)} runs in {study.wall_time:.1f} s ({study.executor}).", ""]
     lines += ["## What the study shows", ""] + findings(study)
     return "\n".join(lines) + "\n"
+
+
+def _steady(row) -> float:
+    return math.sqrt(sum(row[f"steady_{a}_mm"] ** 2 for a in AXES))
 
 
 def findings(study: RobustnessStudy) -> list[str]:
     """Plain statements read off the table (not forced: what the numbers say)."""
     out = []
     for law in study.laws:
-        rows = [r for r in study.rows if r["law"] == law]
+        rows = study.block_rows(law, "intrinsic")
+        if not rows:
+            continue
         nominal = rows[0]
-        steady = lambda r: math.sqrt(sum(r[f"steady_{a}_mm"] ** 2 for a in AXES))  # noqa: E731
+        steady = _steady
         worst = max(rows, key=lambda r: steady(r) if math.isfinite(steady(r)) else -1)
         upto40 = [r for r in rows if r["error_percent"] <= 40]
         out.append(f"- {law}: steady-state position error {steady(nominal):.3g} mm nominal, at most "
@@ -258,6 +374,17 @@ def findings(study: RobustnessStudy) -> list[str]:
                    f"{rows[-1]['error_percent']:g} % (worst {worst['error_percent']:g} %); convergence "
                    f"{', '.join(f'{r['error_percent']:g}%: {100 * r['converged_rate']:.0f}%' for r in rows)}; "
                    f"final image error {rows[-1]['final_image_error_px']:.3g} px at {rows[-1]['error_percent']:g} %.")
+    for law in study.laws:
+        rows = study.block_rows(law, "extrinsic")
+        if not rows:
+            continue
+        last = rows[-1]
+        out.append(f"- {law}, extrinsic: steady-state position error {_steady(rows[0]):.3g} mm nominal, "
+                   f"{', '.join(f'{_steady(r):.3g} mm at {r['extrinsic_deg']:g} deg' for r in rows[1:])}; total RMS "
+                   f"against the nominal path {', '.join(f'{r['rms_total_mm']:.3g}' for r in rows[1:])} mm; "
+                   f"convergence {', '.join(f'{r['extrinsic_deg']:g} deg: {100 * r['converged_rate']:.0f}%' for r in rows)}; "
+                   f"final image error {last['final_image_error_px']:.3g} px and base offset "
+                   f"{last['base_offset_mm']:.3g} mm at {last['extrinsic_deg']:g} deg.")
     return out
 
 
@@ -281,6 +408,9 @@ def write_robustness(study: RobustnessStudy, out: Path) -> list[Path]:
         "scenario": study.scenario.name, "laws": study.laws, "not_run": study.unavailable,
         "errors_percent": study.errors_percent, "trials": study.trials, "seed": study.seed,
         "error_model": "fx, fy, cx, cy believed as (1 + s_i eps) x true, signs per trial",
+        **({"extrinsic_deg": study.extrinsic_deg,
+            "extrinsic_error_model": "X_WC believed as X_WC Rot(theta a_j), a_j a unit axis in C per trial "
+                                     "(default_rng([seed, 1]))"} if study.extrinsic_deg else {}),
         "wall_time_s": study.wall_time, "executor": study.executor, "summary": study.rows,
         "runs": study.records})
     plot_robustness(study, out / "robustness.png")
@@ -288,17 +418,47 @@ def write_robustness(study: RobustnessStudy, out: Path) -> list[Path]:
 
 
 def plot_robustness(study: RobustnessStudy, path: Path) -> None:
-    """Left: steady-state error and total RMS against eps per law.  Right (the seed's Fig. 6.14
-    view): the nominal run's image trajectories (true pixels) and the same Cartesian motion as a
-    camera believed off by eps = 5, 10, 20 % would draw it."""
+    """Intrinsic block: steady-state error and total RMS against eps per law, and (the seed's
+    Fig. 6.14 view) the nominal run's image trajectories (true pixels) and the same Cartesian
+    motion as a camera believed off by eps = 5, 10, 20 % would draw it.  Extrinsic block (the
+    last panel): steady-state error, total RMS and base offset against the rotation per law."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(13, 5))
+    panels = 2 * bool(study.errors_percent) + bool(study.extrinsic_deg)
+    fig, axes = plt.subplots(1, panels, figsize=(6.5 * panels, 5), squeeze=False)
+    if study.extrinsic_deg:
+        _plot_extrinsic(study, axes[0, -1])
+    if study.errors_percent:
+        _plot_intrinsic(study, axes[0, 0], axes[0, 1])
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _plot_extrinsic(study: RobustnessStudy, c) -> None:
+    """Steady-state error, total RMS and base offset against the extrinsic rotation per law."""
     for law in study.laws:
-        rows = [r for r in study.rows if r["law"] == law]
+        rows = study.block_rows(law, "extrinsic")
+        theta = [r["extrinsic_deg"] for r in rows]
+        line, = c.plot(theta, [_steady(r) for r in rows], "o-", label=f"{law}: steady-state |error|")
+        c.plot(theta, [r["rms_total_mm"] for r in rows], "s--", color=line.get_color(),
+               label=f"{law}: total RMS vs nominal")
+        c.plot(theta, [r["base_offset_mm"] for r in rows], "^:", color=line.get_color(),
+               label=f"{law}: base offset")
+    c.set_xlabel("extrinsic rotation error theta (deg)")
+    c.set_ylabel("mm")
+    c.set_yscale("symlog", linthresh=1e-3)
+    c.grid(alpha=0.3)
+    c.legend(fontsize=8)
+    c.set_title(f"{study.scenario.name}: believed X_WC turned, {study.trials} trials per level", fontsize=10)
+
+
+def _plot_intrinsic(study: RobustnessStudy, a, b) -> None:
+    for law in study.laws:
+        rows = study.block_rows(law, "intrinsic")
         eps = [r["error_percent"] for r in rows]
         steady = [math.sqrt(sum(r[f"steady_{x}_mm"] ** 2 for x in AXES)) for r in rows]
         line, = a.plot(eps, steady, "o-", label=f"{law}: steady-state |error|")
@@ -337,6 +497,3 @@ def plot_robustness(study: RobustnessStudy, path: Path) -> None:
                 f"{''.join('+' if s > 0 else '-' for s in signs)})", fontsize=10)
     b.legend(fontsize=8)
     b.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
