@@ -91,3 +91,75 @@ def test_the_study_runs_on_the_arm_scenarios(name, tmp_path):
     assert [r["error"] for r in study.records] == ["", ""]
     nominal, perturbed = study.records
     assert nominal["metric.rms_total_mm"] == 0.0 and perturbed["metric.rms_total_mm"] > 0.0
+
+
+E2H_SHORT = scenario_with(load_scenario("puma_eye_to_hand"), **{"simulation.duration": 1.0})
+
+
+def test_extrinsic_axes_are_unit_per_trial_and_leave_the_intrinsic_signs_alone():
+    from drake_vs.studies.robustness import extrinsic_overrides, trial_axes
+
+    axes = trial_axes(200, seed=4)
+    np.testing.assert_allclose(np.linalg.norm(axes, axis=1), 1.0, rtol=1e-15)
+    np.testing.assert_array_equal(axes, trial_axes(200, seed=4))
+    assert np.abs(axes.mean(axis=0)).max() < 0.15  # spread over the sphere
+    np.testing.assert_array_equal(trial_signs(5, 4), np.where(np.random.default_rng(4).random((5, 4)) < 0.5, -1.0, 1.0))
+    r = extrinsic_overrides(5.0, axes[0])["sensor.calibration_error.extrinsic_rotation_deg"]
+    assert np.linalg.norm(r) == pytest.approx(5.0, rel=1e-15)
+
+
+def test_the_extrinsic_block_and_its_base_offset_are_the_runs_measured_another_way():
+    """Each run is its scenario simulated alone; the base offset is |(R - I) p_CO(final)| (R the
+    believed-to-true rotation, here from scipy) = |X_WC_believed p_CO - p_WO| from the log."""
+    from scipy.spatial.transform import Rotation
+
+    from drake_vs.scenario import believed_camera_mount
+    from drake_vs.studies.robustness import extrinsic_overrides, trial_axes
+
+    study = run_robustness(E2H_SHORT, ["ibvs"], [], trials=2, seed=5, executor=LocalPool(1), progress=False,
+                           extrinsic_deg=[4])
+    assert study.errors_percent == [] and study.extrinsic_deg == [0.0, 4.0]
+    assert [(r["block"], r["extrinsic_deg"], r["trials"]) for r in study.rows] == [("extrinsic", 0.0, 1),
+                                                                                   ("extrinsic", 4.0, 2)]
+    assert study.rows[0]["base_offset_mm"] == 0.0 and study.rows[0]["rms_total_mm"] == 0.0
+    axes = trial_axes(2, 5)
+    offsets = []
+    for record in study.records[1:]:
+        r_deg = 4.0 * axes[record["param.trial"]]
+        alone = simulate(scenario_with(E2H_SHORT, **extrinsic_overrides(4.0, axes[record["param.trial"]])))
+        steady = np.array([record[f"metric.steady_{a}_mm"] for a in "xyz"])
+        assert np.linalg.norm(steady) / 1e3 == pytest.approx(alone.summary.final_translation_error, rel=1e-9)
+        p_CO = alone.log.p_CO[-1]
+        R = Rotation.from_rotvec(np.radians(r_deg)).as_matrix()
+        assert record["metric.base_offset_mm"] == pytest.approx(np.linalg.norm((R - np.eye(3)) @ p_CO) * 1e3,
+                                                                rel=1e-9)
+        X_WCb = believed_camera_mount(alone.loop.scenario).X_parent_C
+        assert record["metric.base_offset_mm"] == pytest.approx(
+            np.linalg.norm(X_WCb @ p_CO - alone.log.pose_WO[-1, 4:]) * 1e3, rel=1e-6)
+        offsets.append(record["metric.base_offset_mm"])
+    # about theta |p_CO| sin(angle between the axis and p_CO): 4 deg at 0.3 m is at most 21 mm
+    assert study.rows[1]["base_offset_mm"] == pytest.approx(np.mean(offsets), rel=1e-12)
+    assert 1.0 < study.rows[1]["base_offset_mm"] < 21.0
+
+
+def test_cli_refuses_extrinsic_errors_off_eye_to_hand_and_writes_the_extrinsic_block(tmp_path, capsys):
+    for name, has in [("tutorial4pts", "a free camera"), ("puma_eye_in_hand", "robot.mount: eye_in_hand")]:
+        assert main(["study", "robustness", name, "--extrinsic-errors", "0,2", "--out", str(tmp_path / name)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"drake-vs: error: --extrinsic-errors: {name} has {has}; an extrinsic error rotates") \
+            and "Traceback" not in err
+        assert not (tmp_path / name).exists()
+    with pytest.raises(SystemExit):
+        main(["study", "robustness", "puma_eye_to_hand", "--extrinsic-errors", "0,200"])
+    assert "rotation angles must be in [0, 180] deg" in capsys.readouterr().err
+    out = tmp_path / "e2h"
+    assert main(["study", "robustness", "puma_eye_to_hand", "--extrinsic-errors", "3", "--errors", "10", "--laws",
+                 "ibvs", "--trials", "1", "--duration", "0.5", "--processes", "1", "--quiet", "--out", str(out)]) == 0
+    md = (out / "robustness.md").read_text()
+    assert "## IBVS\n" in md and "## IBVS: extrinsic rotation error" in md and "| rotation (deg) |" in md
+    data = json.loads((out / "robustness.json").read_text())
+    assert data["extrinsic_deg"] == [0.0, 3.0] and data["errors_percent"] == [0.0, 10.0] and len(data["runs"]) == 3
+    csv_lines = (out / "robustness.csv").read_text().splitlines()
+    assert csv_lines[0].startswith("law,block,error_percent,extrinsic_deg,trials,converged_rate")
+    assert csv_lines[0].endswith(",failed,base_offset_mm") and len(csv_lines) == 5
+    assert (out / "robustness.png").stat().st_size > 20_000
