@@ -73,7 +73,9 @@ When every dot is tracked in a window and the compiled kernels are active (see
 centroid in the same float32 arithmetic, so the centroids and areas are this module's to the
 last bit (tests/test_dots_kernel.py).  A dot it does not find valid (lost, ambiguous, at the
 border or the window edge, merged, area jump) is handed to this module's code, which decides
-and words the reason; full-image searches always run here.
+and words the reason; full-image searches always run here.  The float32 order it copies is that
+of NumPy's OpenBLAS kernels on x86-64 with AVX-512, so each detector first probes it on two
+synthetic frames and keeps this module's path if the bits differ (another CPU or BLAS build).
 
 Images that cannot contain dots raise :class:`DotImageError` (a ``ValueError``): zero-size,
 all black, uniform.
@@ -437,11 +439,13 @@ class DotDetector:
         self.num_dots = self.colors.shape[0]
         self._projection = _hue_projection(dot_hues(self.colors))
         self._tracker = _compiled_tracker(self._projection, self.params) if compiled else None
+        if self._tracker is not None and not _tracker_reproduces_python(self):
+            self._tracker = None
 
     @property
     def compiled(self) -> bool:
         """Whether tracking frames run the compiled ``DotTracker`` (decided at construction:
-        ``compiled=True`` and :func:`drake_vs.kernels.active`)."""
+        ``compiled=True``, :func:`drake_vs.kernels.active`, and the probe of the module docstring)."""
         return self._tracker is not None
 
     def classify(self, rgb) -> np.ndarray:
@@ -540,6 +544,42 @@ def _compiled_tracker(projection, params: DotDetectorParams):
                              max(1, int(math.floor(p.min_saturation * p.min_value))), float(p.min_area),
                              float(p.max_area), int(p.edge_band), int(p.border_margin), int(p.merge_distance),
                              float(p.max_area_change))
+
+
+_PROBE_VERDICTS: dict = {}
+
+
+def _tracker_reproduces_python(detector: DotDetector) -> bool:
+    """Whether the compiled tracker computes the Python path's bits on this machine.
+
+    Its float32 sums copy the order of the OpenBLAS kernels NumPy runs on x86-64 with AVX-512
+    (see dots.hpp); another CPU or BLAS build may round NumPy's side differently, and then the
+    compiled centroids would not be the reference's.  A probe decides once per set of detector
+    constants: two synthetic frames of the detector's dots (sub-pixel centres, noise), the second
+    tracked from the first by both paths, must give the same centroids, areas and validity bit
+    for bit; otherwise the Python path is kept."""
+    key = (detector.colors.tobytes(), repr(detector.params))
+    if key not in _PROBE_VERDICTS:
+        n = detector.num_dots
+        rng = np.random.default_rng(0)
+        centers = np.column_stack([40.0 + 50.0 * np.arange(n) + rng.uniform(0, 1, n), 60.0 + rng.uniform(-20, 20, n)])
+        frames = [draw_dots((120, 50 * n + 40), centers + shift, 9.3, detector.colors, noise_std=2.0, rng=rng)
+                  for shift in (0.0, np.array([0.37, -0.61]))]
+        tracker, detector._tracker = detector._tracker, None
+        try:
+            previous = detector.detect(frames[0])
+            expected = detector.detect(frames[1], previous)
+            detector._tracker = tracker
+            got = detector.detect(frames[1], previous)
+        except Exception:  # noqa: BLE001  (a probe that cannot run: keep the reference)
+            got = expected = None
+        finally:
+            detector._tracker = tracker
+        _PROBE_VERDICTS[key] = (got is not None and bool(expected.valid.all())
+                                and np.array_equal(got.centroids, expected.centroids)
+                                and np.array_equal(got.areas, expected.areas)
+                                and np.array_equal(got.valid, expected.valid))
+    return _PROBE_VERDICTS[key]
 
 
 def detect_dots(image, colors, params: DotDetectorParams | None = None,

@@ -182,3 +182,30 @@ def test_vtk_rendered_frames():
         frames.append(np.array(image.data, copy=True))
     found = track_both(frames, colors=RENDER_COLORS)
     assert all(d.valid.all() for d in found)
+
+
+def test_a_tracker_that_does_not_reproduce_numpy_here_is_not_used(monkeypatch):
+    """The compiled tracker copies NumPy's float32 summation order on this CPU; a detector probes
+    it once and keeps the Python path if the bits differ (a tracker off by 1e-9 px here)."""
+    from drake_vs import dots
+
+    real = dots._compiled_tracker
+
+    class OffByAHair:
+        def __init__(self, tracker):
+            self.tracker = tracker
+
+        def track(self, image, windows, previous_areas):
+            centroids, areas, tracked = self.tracker.track(image, windows, previous_areas)
+            return centroids + 1e-9, areas, tracked
+
+    assert DotDetector(COLORS).compiled  # the real tracker passes the probe on this machine
+    monkeypatch.setattr(dots, "_PROBE_VERDICTS", {})
+    monkeypatch.setattr(dots, "_compiled_tracker", lambda *args: OffByAHair(real(*args)))
+    detector = DotDetector(COLORS)
+    assert not detector.compiled
+    assert dots._PROBE_VERDICTS and not any(dots._PROBE_VERDICTS.values())
+    previous = detector.detect(frame(BASE + [W / 2, H / 2]))
+    reference = DotDetector(COLORS, compiled=False)
+    same_detections(detector.detect(frame(BASE + [W / 2 + 0.4, H / 2 - 0.3], seed=1), previous),
+                    reference.detect(frame(BASE + [W / 2 + 0.4, H / 2 - 0.3], seed=1), previous))
