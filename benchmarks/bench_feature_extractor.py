@@ -89,7 +89,7 @@ def bench_extractor(frames):
     tracking, full = compiled_times if detector.compiled else python_times, []
     for image in frames[: max(30, len(frames) // 4)]:
         start = time.perf_counter()
-        found = detector.detect(image)
+        detector.detect(image)
         full.append(time.perf_counter() - start)
     K = CameraIntrinsics(fx=600.0, fy=600.0, cx=319.5, cy=239.5, width=640, height=480)
     fe = FeatureExtractor(COLORS, K, period=1 / 30)

@@ -536,7 +536,7 @@ def _compiled_tracker(projection, params: DotDetectorParams):
     from drake_vs import kernels
 
     module = kernels.active()
-    if module is None:
+    if module is None or not module.dot_tracker_supported():
         return None
     p = params
     return module.DotTracker(projection, float(p.min_saturation), float(p.min_value),

@@ -167,7 +167,7 @@ def test_area_jump_and_parameters():
 
 def test_vtk_rendered_frames():
     pytest.importorskip("pydrake")
-    from test_feature_extractor import K, RENDER_COLORS, build_render_scene, look_at
+    from test_feature_extractor import RENDER_COLORS, K, build_render_scene, look_at
 
     diagram, plant, camera, fe = build_render_scene(K)
     context = diagram.CreateDefaultContext()

@@ -26,6 +26,16 @@
 #include <cstdint>
 #include <vector>
 
+// The tracker's code is compiled for CPUs with FMA (x86-64): the std::fma calls it makes on
+// purpose then become single instructions instead of calls into libm (about 10% of a frame;
+// the results are the same, fma being exactly rounded either way).  Callers must check
+// tracker_supported() before constructing a DotTracker.
+#if defined(__x86_64__) && defined(__GNUC__)
+#define DRAKE_VS_DOTS_FMA_TARGET 1
+#pragma GCC push_options
+#pragma GCC target("fma")
+#endif
+
 namespace drake_vs_kernels {
 namespace dots {
 
@@ -361,6 +371,25 @@ class DotTracker {
   std::vector<std::uint8_t> ring_[3];
   std::vector<float> pixels_, weights_, cols_, rows_, ramp_;
 };
+
+}  // namespace dots
+}  // namespace drake_vs_kernels
+
+#ifdef DRAKE_VS_DOTS_FMA_TARGET
+#pragma GCC pop_options
+#endif
+
+namespace drake_vs_kernels {
+namespace dots {
+
+// Whether this CPU runs the tracker's code (FMA on x86-64; always elsewhere).
+inline bool tracker_supported() {
+#ifdef DRAKE_VS_DOTS_FMA_TARGET
+  return __builtin_cpu_supports("fma");
+#else
+  return true;
+#endif
+}
 
 }  // namespace dots
 }  // namespace drake_vs_kernels

@@ -99,6 +99,8 @@ class PyDotTracker {
 }  // namespace
 
 void bind_dots(py::module_& m) {
+  m.def("dot_tracker_supported", &kd::tracker_supported,
+        "Whether this CPU runs the compiled DotTracker (FMA on x86-64).");
   py::class_<PyDotTracker>(m, "DotTracker")
       .def(py::init<const Floats&, double, double, double, int, double, double, int, int, int, double>(),
            py::arg("projection"), py::arg("min_saturation"), py::arg("min_value"), py::arg("cos_tolerance"),
