@@ -106,10 +106,10 @@ def test_batched_law_is_the_ibvs_law_per_run(rng, options):
     active = np.ones(B)
     active[3] = 0
     held = {}
-    for path in ("compiled", "python"):
+    for path in ("compiled", "lapack", "python"):
         with kernels.python_only() if path == "python" else contextlib.nullcontext():
-            controller = BatchedIbvsController(4, B, p, s_star, Z_star)
-        assert (controller._law_kernel is not None) == (path == "compiled" and kernels.native is not None)
+            controller = BatchedIbvsController(4, B, p, s_star, Z_star, lapack_svd=path == "lapack")
+        assert (controller._law_kernel is not None) == (path != "python" and kernels.native is not None)
         context = controller.CreateDefaultContext()
         controller.GetInputPort("features").FixValue(context, s.reshape(-1))
         controller.GetInputPort("depths").FixValue(context, Z.reshape(-1))
@@ -122,8 +122,8 @@ def test_batched_law_is_the_ibvs_law_per_run(rng, options):
         assert held[path][1][3] == 0.0
     if kernels.native is not None and kernels.native.uses_scipy_lapack():  # the single-run law's bits
         for b in np.flatnonzero(active):
-            np.testing.assert_array_equal(held["compiled"][0][b], singles[b][0])
-            assert held["compiled"][1][b] == singles[b][1]
+            np.testing.assert_array_equal(held["lapack"][0][b], singles[b][0])
+            assert held["lapack"][1][b] == singles[b][1]
 
 
 def test_batched_law_gives_non_finite_runs_nan(rng):
@@ -136,9 +136,9 @@ def test_batched_law_gives_non_finite_runs_nan(rng):
     Z = np.full((3, 4), 0.8)
     s[0, 3] = np.nan
     Z[1, 2] = 0.0  # 1/Z infinite
-    for path in ("compiled", "python"):
+    for path in ("compiled", "lapack", "python"):
         with kernels.python_only() if path == "python" else contextlib.nullcontext():
-            controller = BatchedIbvsController(4, 3, p, s_star, Z_star)
+            controller = BatchedIbvsController(4, 3, p, s_star, Z_star, lapack_svd=path == "lapack")
         context = controller.CreateDefaultContext()
         controller.GetInputPort("features").FixValue(context, s.reshape(-1))
         controller.GetInputPort("depths").FixValue(context, Z.reshape(-1))

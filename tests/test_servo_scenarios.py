@@ -161,3 +161,17 @@ def test_a_point_leaving_the_image_invalidates_the_estimated_pose():
     s = result.summary
     assert s.verdict == "pose_invalid" and s.reason.endswith("3 usable points, a pose needs at least 4")
     assert result.log.columns()["pose_valid"][-1] == 0.0 and np.isfinite(result.log.twist).all()
+
+
+def test_a_retreat_names_the_first_of_equally_deep_points():
+    """rot180z's points retreat together: the message names the first of those within 1e-9 of
+    the deepest, whatever the last bits of rounding say (NaN depths are ignored)."""
+    from drake_vs.systems.run_judge import deepest_point
+
+    assert deepest_point([1.0, 3.0, 2.0]) == 1
+    assert deepest_point([7.76, 7.0, 7.76 * (1 + 1e-15), 7.76 * (1 - 1e-15)]) == 0
+    assert deepest_point([np.nan, 7.76 * (1 - 1e-6), 7.76, 7.76]) == 2
+    result = _run("rot180z")  # IBVS's pure retreat: the points' depths differ by rounding only
+    depths = result.log.depths[-1]
+    assert result.summary.reason.startswith("camera retreat: point 0 at depth")
+    assert np.ptp(depths) <= 1e-9 * depths.max()

@@ -55,7 +55,7 @@ from drake_vs.systems.batched_servo import (
     BatchedIbvsController,
     BatchedRunJudge,
 )
-from drake_vs.systems.run_judge import JudgeRules
+from drake_vs.systems.run_judge import JudgeRules, deepest_point
 
 #: Largest batch one diagram holds (bigger sweeps are split).
 MAX_BATCH = 4096
@@ -166,7 +166,7 @@ def _reasons(loop: BatchedLoop, table: np.ndarray, code: int, run: int) -> str:
                           for i in lost)
         return f"{where}; {int(visible.sum())} of {n} valid (stop at the first lost feature)"
     if code == RETREAT:
-        i = int(np.nanargmax(Z))
+        i = deepest_point(Z)
         return f"camera retreat: point {i} at depth {Z[i]:.3g} m beyond the limit {loop.judge.depth_limits[run]:.3g} m"
     if code == SINGULAR:
         return f"interaction matrix condition number {row[c['condition']]:.3g} > {SINGULAR_CONDITION:.0e}"

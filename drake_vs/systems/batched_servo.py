@@ -112,7 +112,8 @@ def batched_ibvs_twists(s, Z, s_star, Z_star, p: IbvsParameters, L_star=None):
 class BatchedIbvsController(LeafSystem):
     """See the module docstring.  ``parameters`` must be a sampled law (``period`` > 0)."""
 
-    def __init__(self, num_points: int, batch: int, parameters: IbvsParameters, desired_features, desired_depths):
+    def __init__(self, num_points: int, batch: int, parameters: IbvsParameters, desired_features, desired_depths,
+                 lapack_svd: bool = False):
         super().__init__()
         if not parameters.sampled:
             raise ValueError("BatchedIbvsController: a sampled law is needed (controller.period > 0)")
@@ -121,9 +122,12 @@ class BatchedIbvsController(LeafSystem):
         self.desired_depths = np.asarray(desired_depths, dtype=float)
         self._L_star = batched_interaction_matrices(self.desired_features.reshape(1, -1, 2),
                                                     self.desired_depths[None])[0]
-        # The compiled single-run law looped over the batch (bit for bit the single-run twists; see
-        # drake_vs.kernels), else batched_ibvs_twists (NumPy's batched SVD: equal to ~1e-15).
+        # The compiled single-run law looped over the batch, else batched_ibvs_twists (NumPy's
+        # batched SVD).  The compiled loop factorizes with the one-sided Jacobi SVD (about 1e-15
+        # from the single runs, 2.5x faster on the 1000-run sweep) or, with lapack_svd, with
+        # SciPy's LAPACK as the single-run law does (each twist then the single run's bit for bit).
         self._law_kernel = kernels.ibvs_law(n, parameters) if kernels.active() is not None else None
+        self.lapack_svd = bool(lapack_svd)
         self.features_input = self.DeclareVectorInputPort("features", 2 * n * b)
         self.depths_input = self.DeclareVectorInputPort("depths", n * b)
         self.active_input = self.DeclareVectorInputPort("active", b)
@@ -145,7 +149,8 @@ class BatchedIbvsController(LeafSystem):
                 self.depths_input.EvalBasicVector(context).get_value(), self.desired_features, self.desired_depths,
                 self.active_input.EvalBasicVector(context).get_value(),
                 discrete_state.get_mutable_vector(self._twist_state).get_mutable_value(),
-                discrete_state.get_mutable_vector(self._condition_state).get_mutable_value())
+                discrete_state.get_mutable_vector(self._condition_state).get_mutable_value(),
+                jacobi=not self.lapack_svd)
             return
         s = self.features_input.Eval(context).reshape(b, 2 * n)[active]
         Z = self.depths_input.Eval(context).reshape(b, n)[active]

@@ -244,7 +244,7 @@ def RunJudge_(T):
                 error2 = float(e @ e)
             depth_limit = self.depth_limit(context)
             if depth_max > depth_limit:
-                i = int(np.nanargmax(Z))
+                i = deepest_point(Z)
                 return Verdict.DIVERGED, f"camera retreat: point {i} at depth {Z[i]:.3g} m beyond the limit {depth_limit:.3g} m"
             settled = rules.converge_after <= 0.0 or context.get_time() >= rules.converge_after - 1e-9
             if self.pose_valid_input is not None and self.pose_valid_input.Eval(context)[0] < 0.5:
@@ -287,6 +287,20 @@ def RunJudge_(T):
 
 #: The double-precision RunJudge.
 RunJudge = RunJudge_[None]
+
+
+#: Depths within this relative distance of the largest count as equally deep (see deepest_point).
+DEPTH_TIE = 1e-9
+
+
+def deepest_point(Z) -> int:
+    """The index of the deepest point of depths ``Z`` (m; NaN ignored) that a retreat message
+    names: the first of those within :data:`DEPTH_TIE` (relative) of the largest, so that a
+    symmetric target, whose points retreat together, is named the same way whatever the last
+    bits of rounding say."""
+    Z = np.asarray(Z, dtype=float)
+    largest = np.nanmax(Z)
+    return int(np.flatnonzero(Z >= largest - DEPTH_TIE * abs(largest))[0])
 
 
 def verdict_of(message: str) -> tuple[Verdict, str]:

@@ -33,6 +33,9 @@ struct IbvsLawParameters {
   double max_linear_speed;   // <= 0: no bound
   double max_angular_speed;  // <= 0: no bound
   double constant_depth;
+  // The one-sided Jacobi SVD even when SciPy's LAPACK is registered: about twice as fast on
+  // these 2N x 6 matrices, equal to about 1e-15 relative instead of bit for bit.
+  bool jacobi_svd = false;
 };
 
 // Scale the whole twist by one factor so that |v| <= max_linear and |w| <= max_angular
@@ -106,7 +109,9 @@ inline double ibvs_law(int n, const double* s, const double* Z, const double* s_
   }
   estimated_interaction_matrix(s, Z, s_star, Z_star, points, p, L);
   double direction[6];
-  const PseudoInverseResult result = pseudo_inverse_apply(L, 2 * count, 6, e, p.pseudo_inverse, p.damping, direction);
+  const PseudoInverseResult result =
+      p.jacobi_svd ? pseudo_inverse_apply_jacobi(L, 2 * count, 6, e, p.pseudo_inverse, p.damping, direction)
+                   : pseudo_inverse_apply(L, 2 * count, 6, e, p.pseudo_inverse, p.damping, direction);
   for (int k = 0; k < 6; ++k) twist[k] = -p.gain * direction[k];
   saturate_twist(twist, p.max_linear_speed, p.max_angular_speed);
   return result.condition;

@@ -140,7 +140,9 @@ class IbvsLaw {
   // single-run law's result bit for bit; a row whose matrix or error is not finite gets NaN twist
   // and condition.  Inactive rows are left as they are.
   void batch_update(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star, const Array& active,
-                    py::array_t<double> twists_out, py::array_t<double> conditions_out) const {
+                    py::array_t<double> twists_out, py::array_t<double> conditions_out, bool jacobi) const {
+    k::IbvsLawParameters p = p_;
+    p.jacobi_svd = jacobi;
     const py::ssize_t B = active.size();
     const double* a = active.data();
     const double* sd = vector_data(s, B * 2 * n_, "IbvsLaw.batch_update: s");
@@ -158,7 +160,7 @@ class IbvsLaw {
       for (int i = 0; i < 2 * n_; ++i) finite = finite && std::isfinite(sb[i] - ss[i]);
       try {
         if (!finite) throw k::NonFiniteMatrixError("non-finite feature error");
-        conditions[b] = k::ibvs_law(n_, sb, zd + b * n_, ss, zs, nullptr, p_, twist);
+        conditions[b] = k::ibvs_law(n_, sb, zd + b * n_, ss, zs, nullptr, p, twist);
       } catch (const k::NonFiniteMatrixError&) {
         for (int j = 0; j < 6; ++j) twist[j] = nan;
         conditions[b] = nan;
@@ -335,7 +337,8 @@ PYBIND11_MODULE(_native, m) {
       .def("update", &IbvsLaw::update, py::arg("s"), py::arg("Z"), py::arg("s_star"), py::arg("Z_star"),
            py::arg("feature_valid"), py::arg("twist_out"))
       .def("batch_update", &IbvsLaw::batch_update, py::arg("s"), py::arg("Z"), py::arg("s_star"),
-           py::arg("Z_star"), py::arg("active"), py::arg("twists_out"), py::arg("conditions_out"))
+           py::arg("Z_star"), py::arg("active"), py::arg("twists_out"), py::arg("conditions_out"),
+           py::arg("jacobi") = false)
       .def("feature_error", &IbvsLaw::feature_error, py::arg("s"), py::arg("s_star"), py::arg("Z"),
            py::arg("feature_valid") = py::none())
       .def_property_readonly("num_points", &IbvsLaw::num_points);
