@@ -266,6 +266,36 @@ def test_the_engine_batches_free_camera_runs_and_gets_the_pool_records():
         assert a == b
 
 
+def test_the_progress_bar_moves_as_the_batch_ends_runs(monkeypatch):
+    """A batch's records arrive when the batch ends; the bar follows the runs the judge ends
+    while it runs (counts growing to the number of runs), not one jump at the end."""
+    from drake_vs.studies import engine
+
+    runs, _ = region_runs(scenario_with(TUTORIAL, **{"simulation.duration": 10.0, "simulation.stop_tolerance": 1e-2}),
+                          SweepSpec(rolls_deg=(0.0, 60.0, 150.0), depth_ratios=(0.5, 0.9, 1.6), random_samples=0,
+                                    depth_modes=("current",)))
+    positions = []
+
+    class RecordingBar:
+        n = 0
+
+        def update(self, k):
+            self.n += k
+            positions.append(self.n)
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr("drake_vs.progress.progress_bar", lambda *args, **kwargs: RecordingBar())
+    executor = BatchedExecutor()
+    outcome = engine.run_sweep(runs, executor, progress=True)
+    assert positions[-1] == len(runs) == len(outcome.records) and positions == sorted(positions)
+    stop_times = sorted({round(r["final_time"], 9) for r in outcome.records})
+    assert len(stop_times) > 2  # the runs end at different samples, and the bar moved at each
+    assert len(positions) == len(stop_times) < len(runs)  # (one step per record would be 9 steps)
+    assert executor.on_runs_ended is None  # the engine's hook is removed after the sweep
+
+
 def test_what_cannot_be_batched_is_said_and_runs_one_by_one():
     assert batchable(TUTORIAL) is None
     assert batchable(scenario_with(TUTORIAL, **{"controller.period": 0.0})) == "its law is continuous (controller.period 0)"

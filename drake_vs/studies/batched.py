@@ -176,14 +176,29 @@ def _reasons(loop: BatchedLoop, table: np.ndarray, code: int, run: int) -> str:
     return f"twist {twist:.3g} ~ 0 while ||s - s*|| = {error:.3g} (L_hat^+ e ~ 0)"
 
 
-def simulate_batch(scenario: Scenario, initial_poses_WC, trajectories: bool = False) -> BatchResult:
-    """Run B start poses of a batchable scenario together (see the module docstring)."""
+def simulate_batch(scenario: Scenario, initial_poses_WC, trajectories: bool = False,
+                   on_runs_ended=None) -> BatchResult:
+    """Run B start poses of a batchable scenario together (see the module docstring).
+
+    ``on_runs_ended(count)``, if given, is called whenever the number of runs the judge has
+    ended grows (a progress bar's hook: runs end one by one, long before the batch does)."""
     loop = build_batched_loop(scenario, initial_poses_WC, log_poses=trajectories)
     simulator = Simulator(loop.diagram)
     judge = loop.judge
     judge_context = judge.GetMyContextFromRoot(simulator.get_context())
-    simulator.set_monitor(lambda root: EventStatus.ReachedTermination(judge, "every run ended")
-                          if judge.all_done(judge.GetMyContextFromRoot(root)) else EventStatus.Succeeded())
+    ended = [0]
+
+    def monitor(root):
+        context = judge.GetMyContextFromRoot(root)
+        if on_runs_ended is not None:
+            count = judge.ended_count(context)
+            if count > ended[0]:
+                ended[0] = count
+                on_runs_ended(count)
+        return EventStatus.ReachedTermination(judge, "every run ended") if judge.all_done(context) \
+            else EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
     start = time.perf_counter()
     simulator.Initialize()
     simulator.AdvanceTo(loop.end_time)
@@ -232,6 +247,9 @@ class BatchedExecutor:
     name = "batched"
     workers = 1
     chunk_size = MAX_BATCH
+    #: Set by the sweep engine: called with a number of runs a batch has ended so far, before
+    #: its records arrive (the progress bar then moves with the batch, not at its end).
+    on_runs_ended = None
 
     def describe(self) -> str:
         return "batched diagram (in-process)"
@@ -259,7 +277,7 @@ class BatchedExecutor:
                 default = pose_vector_from_rigid_transform(loop.geometry.X_WC_initial)
                 poses = np.array([default if runs[i].initial_pose_WC is None else runs[i].initial_pose_WC
                                   for i in members], dtype=float)
-                result = simulate_batch(scenario, poses)
+                result = simulate_batch(scenario, poses, on_runs_ended=self.on_runs_ended)
                 for i, summary in zip(members, result.summaries):
                     records[i] = _record(runs[i], texts, summary, result.wall_time / len(members))
             yield index, records

@@ -156,13 +156,27 @@ def run_sweep(runs: list[Run], executor=None, table=None, chunk_size: int | None
     records: list = [None] * len(runs)
     skipped = 0
     bar = progress_bar(len(runs), desc, unit="run", quiet=not progress)
+    done = 0
+
+    def advance_to(count: int) -> None:
+        if count > bar.n:
+            bar.update(min(count, len(runs)) - bar.n)
+
+    # A batched executor reports the runs a batch has ended while it runs (its records come at
+    # the batch's end): the bar moves with it.
+    reports = hasattr(executor, "on_runs_ended")
+    if reports:
+        executor.on_runs_ended = lambda ended: advance_to(done + ended)
     start = time.perf_counter()
     try:
         for position, record, fresh in iter_sweep(runs, executor, table, chunk_size):
             records[position] = record
             skipped += not fresh
-            bar.update(1)
+            done += 1
+            advance_to(done)
     finally:
+        if reports:
+            executor.on_runs_ended = None
         bar.close()
         if table is not None:
             table.write(order=[run.key for run in runs])

@@ -212,6 +212,10 @@ class BatchedRunJudge(LeafSystem):
     def all_done(self, context) -> bool:
         return not (self.table(context)[:, 0] > 0.5).any()
 
+    def ended_count(self, context) -> int:
+        """How many runs the judge has ended so far."""
+        return int(np.count_nonzero(self.table(context)[:, 0] <= 0.5))
+
     def _judge(self, context, discrete_state):
         table = self.table(context).copy()
         active = np.flatnonzero(table[:, 0] > 0.5)
