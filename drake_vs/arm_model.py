@@ -22,35 +22,17 @@ The feature Jacobian is then ``J_s = L(s, Z) J_rel(q)``: ``ds/dt = J_s qdot``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, JacobianWrtVariable
 
 from drake_vs import puma560
+
+# The mount's constants and dataclass live in drake_vs.camera_mount (light: a scenario's schema
+# imports them); re-exported here.
+from drake_vs.camera_mount import CAMERA_FRAME, EYE_IN_HAND, EYE_TO_HAND, TARGET_FRAME, Mount  # noqa: E402,F401
 from drake_vs.se3 import twist_transformation
-
-EYE_IN_HAND = "eye_in_hand"
-EYE_TO_HAND = "eye_to_hand"
-CAMERA_FRAME = "camera"
-TARGET_FRAME = "target"
-
-
-@dataclass(frozen=True)
-class Mount:
-    """Where the camera and the target are.  ``kind`` is eye_in_hand or eye_to_hand; for
-    eye-in-hand ``X_parent_C = X_EC`` and ``X_parent_O = X_WO``; for eye-to-hand
-    ``X_parent_C = X_WC`` and ``X_parent_O = X_EO``."""
-
-    kind: str
-    X_parent_C: RigidTransform
-    X_parent_O: RigidTransform
-
-    def __post_init__(self):
-        if self.kind not in (EYE_IN_HAND, EYE_TO_HAND):
-            raise ValueError(f"camera mount must be '{EYE_IN_HAND}' or '{EYE_TO_HAND}', got '{self.kind}'")
 
 
 def add_arm_with_frames(plant: MultibodyPlant, mount: Mount, joint_limits: np.ndarray | None = None):

@@ -20,11 +20,9 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams, Role
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_vs import puma560
-from drake_vs.arm_model import add_arm_with_frames
 from drake_vs.loops.protocol import ViewPorts
 from drake_vs.scene_geometry import transform
 from drake_vs.systems.camera_overlay import CameraOverlay
@@ -111,6 +109,10 @@ def _logged(log, prefix: str, n: int) -> np.ndarray | None:
 def _add_arm_scene(builder: DiagramBuilder, loop, meshcat: Meshcat):
     """The run's robot (and target model, if rendered) in a plant of its own, with a
     MeshcatVisualizer (forced publishes only).  Returns the plant."""
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph  # an arm run only (start-up)
+
+    from drake_vs.arm_model import add_arm_with_frames
+
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     mount = loop.robot.arm.mount
     model, _, _ = add_arm_with_frames(plant, mount, loop.robot.arm.joint_limits)

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from scipy.linalg.lapack import dgesdd
 
+from drake_vs._lapack import dgesdd  # SciPy's, without importing scipy.linalg (start-up)
 from drake_vs.control_law import DepthMode, PseudoInverse, pseudo_inverse_apply
 
 

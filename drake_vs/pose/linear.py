@@ -17,8 +17,8 @@ Everything is vectorized over the points.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg.lapack import dgesdd, dposv, dsyevd
 
+from drake_vs._lapack import dgesdd, dposv, dsyevd  # SciPy's, without importing scipy.linalg
 from drake_vs.pose.target import TargetGeometry
 
 

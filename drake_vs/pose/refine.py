@@ -19,8 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.lapack import dposv
 
+from drake_vs._lapack import dposv  # SciPy's, without importing scipy.linalg (start-up)
 from drake_vs.features.rotation import rotation_from_theta_u
 from drake_vs.interaction import interaction_matrix_from_features
 

@@ -6,7 +6,7 @@ recorded files, or synthetic demonstrations generated in the scenario's own work
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from drake_vs.planning.synthetic import (
+from drake_vs.planning.synthetic_config import (
     SyntheticDemonstrationError,
     SyntheticDemonstrationsConfig,
     validate_synthetic_config,

@@ -11,9 +11,8 @@ held at ``X_EO``): the cell of seed 001 section 6.4.1.
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from drake_vs.arm_model import EYE_TO_HAND
+from drake_vs.camera_mount import EYE_TO_HAND
 from drake_vs.planning.config import PlanningConfig, PlanningConfigError, validate_config
-from drake_vs.planning.workcell import Workcell
 from drake_vs.scenario.demonstrations import scenario_folder
 from drake_vs.scenario.errors import Where
 from drake_vs.scenario.ranges import Range, check_ranges
@@ -104,10 +103,12 @@ def planning_config(scenario) -> PlanningConfig:
     return scenario.planning if scenario.planning is not None else PlanningSection()
 
 
-def planning_workcell(scenario) -> Workcell:
+def planning_workcell(scenario) -> "Workcell":  # noqa: F821  (imported here: it builds an arm model)
     """The eye-to-hand cell of a scenario: the true camera's intrinsics, ``robot.X_WC`` and
     ``robot.X_EO``, ``robot.q_initial_deg`` (where configurations are solved from),
     ``robot.joint_limits_deg`` (or the model's) and ``target.points``."""
+    from drake_vs.planning.workcell import Workcell
+
     check_planning_robot(scenario, "robot")
     robot = scenario.robot
     mount = robot.camera_mount(scenario.where("robot"))

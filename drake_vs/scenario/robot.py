@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.common.schema import Transform
 
-from drake_vs.arm_model import EYE_IN_HAND, EYE_TO_HAND, Mount
+from drake_vs.camera_mount import EYE_IN_HAND, EYE_TO_HAND, Mount
 from drake_vs.scenario.errors import Where
 from drake_vs.scenario.poses import checked_transform
 from drake_vs.scenario.ranges import Range, check_ranges

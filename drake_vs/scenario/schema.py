@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_vs.arm_model import EYE_TO_HAND, Mount
+from drake_vs.camera_mount import EYE_TO_HAND, Mount
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.scenario.camera import CameraConfig
 from drake_vs.scenario.controller import ControllerConfig
