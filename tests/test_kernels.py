@@ -544,3 +544,43 @@ def test_whole_runs_agree_with_the_python_path(name, changes):
         assert rel(np.nan_to_num(other), np.nan_to_num(values)) <= 1e-12, key
     assert compiled.summary.verdict == reference.summary.verdict
     assert compiled.summary.reason == reference.summary.reason
+
+
+# ------------------------------------------------------------------ pose refinement (PoseEstimator)
+
+
+def test_pose_refinement_agrees_with_the_python_path(rng):
+    """The compiled Gauss-Newton (src/pose_refine.hpp) against refine_pose_python: the same
+    iterations, convergence and reason, the pose to 1e-12 (m, and rotation entries), on exact and
+    noisy pixels, coplanar and not, from near and far starts."""
+    from drake_vs.features.rotation import rotation_from_theta_u
+    from drake_vs.pose.refine import refine_pose, refine_pose_python
+
+    K2 = np.array([[800.0, 0.0], [0.0, 790.0]])
+    for trial in range(300):
+        k = int(rng.integers(4, 9))
+        points = rng.uniform(-0.08, 0.08, size=(k, 3)) * ([1, 1, 0] if trial % 2 else 1)
+        R_true, p_true = rotation_from_theta_u(rng.normal(scale=0.4, size=3)), np.array([0.0, 0.0, 0.6]) + rng.normal(
+            scale=0.05, size=3)
+        p_C = points @ R_true.T + p_true
+        xy = p_C[:, :2] / p_C[:, 2:]
+        if trial % 3:
+            xy = xy + rng.normal(scale=0.3 / 800.0, size=xy.shape)  # 0.3 px of noise
+        start_error = rng.choice([1e-3, 0.05, 0.3])
+        R0 = rotation_from_theta_u(rng.normal(scale=start_error, size=3)) @ R_true
+        p0 = p_true + rng.normal(scale=start_error * 0.1, size=3)
+        if trial % 50 == 0:
+            p0 = p_true - [0, 0, 1.0]  # behind the camera at the start
+        got = refine_pose(R0, p0, points, xy, K2)
+        expected = refine_pose_python(R0, p0, points, xy, K2)
+        assert (got.iterations, got.converged, got.reason) == (expected.iterations, expected.converged, expected.reason)
+        np.testing.assert_allclose(got.R_CO, expected.R_CO, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(got.p_CO, expected.p_CO, rtol=0, atol=1e-12)
+        if expected.jacobian is None:
+            assert got.jacobian is None and got.rms == expected.rms == np.inf
+            continue
+        assert got.rms == pytest.approx(expected.rms, rel=1e-9, abs=1e-12)
+        np.testing.assert_allclose(got.jacobian, expected.jacobian, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(got.residual, expected.residual, rtol=0, atol=1e-9)
+    with kernels.python_only():  # the Python path when the kernels are off
+        assert refine_pose(R0, p0, points, xy, K2).iterations == expected.iterations

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drake_vs import kernels
 from drake_vs._lapack import dposv  # SciPy's, without importing scipy.linalg (start-up)
 from drake_vs.features.rotation import rotation_from_theta_u
 from drake_vs.interaction import interaction_matrix_from_features
@@ -66,11 +67,31 @@ def reprojection(R, p, points_O, K2, min_depth):
     return xy, J.reshape(-1, 6)
 
 
+_REASONS = {0: None, 1: "the start puts a point behind the camera",
+            2: "the reprojection Jacobian is singular (degenerate configuration)"}
+
+
 def refine_pose(R, p, points_O, xy_measured, K2, max_iterations: int = 50, tolerance: float = 1e-12,
                 min_depth: float = 1e-6, relative_cost_tolerance: float = 1e-10) -> Refinement:
     """Gauss-Newton from ``(R, p)`` for the image points of ``points_O`` (k, 3) measured at the
     normalized coordinates ``xy_measured`` (k, 2); the residual is in pixels,
-    ``K2 (xy_hat - xy_measured)`` (the principal point cancels)."""
+    ``K2 (xy_hat - xy_measured)`` (the principal point cancels).
+
+    With the compiled kernels active (:mod:`drake_vs.kernels`) the same iteration runs in C++
+    (``refine_pose`` of src/pose_refine.hpp); :func:`refine_pose_python` is the reference."""
+    native = kernels.active()
+    if native is None:
+        return refine_pose_python(R, p, points_O, xy_measured, K2, max_iterations, tolerance, min_depth,
+                                  relative_cost_tolerance)
+    R_out, p_out, rms, iterations, converged, reason, J, r = native.refine_pose(
+        R, p, points_O, xy_measured, K2, int(max_iterations), float(tolerance), float(min_depth),
+        float(relative_cost_tolerance))
+    return Refinement(R_out, p_out, rms, iterations, converged, _REASONS[reason], J, r)
+
+
+def refine_pose_python(R, p, points_O, xy_measured, K2, max_iterations: int = 50, tolerance: float = 1e-12,
+                       min_depth: float = 1e-6, relative_cost_tolerance: float = 1e-10) -> Refinement:
+    """:func:`refine_pose` in NumPy (the reference of the compiled iteration)."""
     current = reprojection(R, p, points_O, K2, min_depth)
     if current is None:
         return Refinement(R, p, np.inf, 0, False, "the start puts a point behind the camera")

@@ -5,12 +5,14 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <limits>
 #include <string>
 
 #include "dense.hpp"
 #include "ibvs.hpp"
 #include "pose.hpp"
+#include "pose_refine.hpp"
 #include "projection.hpp"
 #include "stop_check.hpp"
 
@@ -247,6 +249,34 @@ void use_scipy_lapack(const py::capsule& dgesdd, const py::capsule& dgemv) {
   }
 }
 
+// refine_pose of drake_vs/pose/refine.py: (R (3, 3), p (3,), rms, iterations, converged, reason code,
+// jacobian (2k, 6), residual (2k,)); reason 0 none, 1 a point behind the camera at the start,
+// 2 singular normal equations.
+py::tuple refine_pose(const Array& R, const Array& p, const Array& points_O, const Array& xy_measured,
+                      const Array& K2, int max_iterations, double tolerance, double min_depth,
+                      double relative_cost_tolerance) {
+  const py::ssize_t k = points_O.ndim() == 2 ? points_O.shape(0) : -1;
+  if (k < 1) throw py::value_error("refine_pose: points_O must be a k x 3 array");
+  const auto result = k::refine_pose(
+      matrix_data(R, 3, 3, "refine_pose: R"), vector_data(p, 3, "refine_pose: p"),
+      matrix_data(points_O, k, 3, "refine_pose: points_O"), vector_data(xy_measured, 2 * k, "refine_pose: xy_measured"),
+      k, matrix_data(K2, 2, 2, "refine_pose: K2"), max_iterations, tolerance, min_depth, relative_cost_tolerance);
+  py::array_t<double> R_out({py::ssize_t(3), py::ssize_t(3)});
+  std::copy(result.R, result.R + 9, R_out.mutable_data());
+  auto p_out = new_vector(3);
+  std::copy(result.p, result.p + 3, p_out.mutable_data());
+  py::object J = py::none(), r = py::none();
+  if (!result.jacobian.empty()) {
+    py::array_t<double> J_out({py::ssize_t(2 * k), py::ssize_t(6)});
+    std::copy(result.jacobian.begin(), result.jacobian.end(), J_out.mutable_data());
+    auto r_out = new_vector(2 * k);
+    std::copy(result.residual.begin(), result.residual.end(), r_out.mutable_data());
+    J = J_out;
+    r = r_out;
+  }
+  return py::make_tuple(R_out, p_out, result.rms, result.iterations, result.converged, result.reason, J, r);
+}
+
 py::tuple se3_exp_increment(const Array& twist, double dt) {
   auto q = new_vector(4), p = new_vector(3);
   k::se3_exp_increment(vector_data(twist, 6, "se3_exp_increment: twist"), dt, q.mutable_data(), p.mutable_data());
@@ -359,6 +389,9 @@ PYBIND11_MODULE(_native, m) {
         py::arg("damping"), py::arg("jacobi") = false);
   m.def("saturate_twist", &saturate_twist, py::arg("twist"), py::arg("max_linear_speed"),
         py::arg("max_angular_speed"));
+  m.def("refine_pose", &refine_pose, py::arg("R"), py::arg("p"), py::arg("points_O"), py::arg("xy_measured"),
+        py::arg("K2"), py::arg("max_iterations"), py::arg("tolerance"), py::arg("min_depth"),
+        py::arg("relative_cost_tolerance"));
   m.def("se3_exp_increment", &se3_exp_increment, py::arg("twist"), py::arg("dt"));
   m.def("compose_pose_with_increment", &compose_pose_with_increment, py::arg("pose_WA"), py::arg("q_AB"),
         py::arg("p_AB"));
