@@ -124,7 +124,8 @@ def _run_started(process) -> bool:
 
 
 def test_wall_time_limit_stops_a_run_with_its_log(tmp_path, capsys):
-    path = _short(tmp_path, **{"  duration: 0.2": "  duration: 1000.0", "  stop_tolerance: 1.0e-6": "  stop_tolerance: 1.0e-15"})
+    # 10^5 s of simulated time: 2.5 million samples, far more than 2 s of wall time even compiled.
+    path = _short(tmp_path, **{"  duration: 0.2": "  duration: 100000.0", "  stop_tolerance: 1.0e-6": "  stop_tolerance: 1.0e-15"})
     assert main(["simulate", str(path), "--out", str(tmp_path / "o"), "--no-plot", "--wall-time-limit", "2"]) == 130
     assert "wall-clock limit of 2 s elapsed" in capsys.readouterr().out
 
