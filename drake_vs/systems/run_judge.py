@@ -210,8 +210,8 @@ def RunJudge_(T):
 
         def _judge_visual(self, context):
             if self._stop_check is not None:
-                def view(port):  # the input's value without the copy Eval makes (the kernel reads it)
-                    return port.EvalBasicVector(context).get_value()
+                def view(port):
+                    return _view(port, context)
 
                 code = self._stop_check.check(
                     view(self.features_input), view(self.desired_features_input), view(self.depths_input),
@@ -224,16 +224,20 @@ def RunJudge_(T):
         def _judge_visual_python(self, context):
             """The visual checks in Python: the reference, and the messages."""
             rules = self.rules
-            s = self.features_input.Eval(context)
-            Z = self.depths_input.Eval(context)
-            twist = self.camera_twist_input.Eval(context)
-            e = s - self.desired_features_input.Eval(context)
+
+            def view(port):
+                return _view(port, context)
+
+            s = view(self.features_input)
+            Z = view(self.depths_input)
+            twist = view(self.camera_twist_input)
+            e = s - view(self.desired_features_input)
             error2 = float(e @ e)
             twist2 = float(twist @ twist)
             depth_max = float(np.nanmax(Z)) if np.isfinite(Z).any() else 0.0  # measured depths may be NaN
             if not math.isfinite(error2 + twist2 + depth_max):
                 return Verdict.DIVERGED, "a feature, depth or twist became non-finite (NaN or inf)"
-            visible = self.valid_input.Eval(context)
+            visible = view(self.valid_input)
             if rules.local_minimum:  # IBVS drops a valid feature whose measured depth is missing
                 visible = np.where(np.isfinite(Z), visible, 0.0)
             if visible.min() < 0.5:
@@ -247,15 +251,15 @@ def RunJudge_(T):
                 i = deepest_point(Z)
                 return Verdict.DIVERGED, f"camera retreat: point {i} at depth {Z[i]:.3g} m beyond the limit {depth_limit:.3g} m"
             settled = rules.converge_after <= 0.0 or context.get_time() >= rules.converge_after - 1e-9
-            if self.pose_valid_input is not None and self.pose_valid_input.Eval(context)[0] < 0.5:
+            if self.pose_valid_input is not None and view(self.pose_valid_input)[0] < 0.5:
                 return Verdict.POSE_INVALID, f"the pose estimate is invalid: {self.pose_reason_input.Eval(context)}"
             if self.law_error_input is not None:  # a law with its own error (pbvs, hybrid, partitioned)
-                law_error = self.law_error_input.Eval(context)
+                law_error = view(self.law_error_input)
                 law_error2 = float(law_error @ law_error)
                 if not math.isfinite(law_error2):
                     return Verdict.DIVERGED, "the law's error became non-finite (NaN or inf)"
                 # a law that cannot act reports a zero error and an infinite condition: not converged
-                acting = math.isfinite(self.interaction_condition_input.Eval(context)[0])
+                acting = math.isfinite(view(self.interaction_condition_input)[0])
                 if settled and acting and law_error2 < rules.tolerance * rules.tolerance:
                     return (Verdict.CONVERGED, f"the law's error ||e|| = {math.sqrt(law_error2):.3g} < tolerance "
                             f"{rules.tolerance:.3g} (||s - s*|| = {math.sqrt(error2):.3g})")
@@ -264,7 +268,7 @@ def RunJudge_(T):
             if settled and rules.local_minimum and twist2 < self._factor2 * error2:
                 return (Verdict.LOCAL_MINIMUM,
                         f"twist {math.sqrt(twist2):.3g} ~ 0 while ||s - s*|| = {math.sqrt(error2):.3g} (L_hat^+ e ~ 0)")
-            condition = self.interaction_condition_input.Eval(context)[0]
+            condition = view(self.interaction_condition_input)[0]
             if not condition < SINGULAR_CONDITION:
                 return Verdict.SINGULAR, f"interaction matrix condition number {condition:.3g} > {SINGULAR_CONDITION:.0e}"
             return None, ""
@@ -287,6 +291,11 @@ def RunJudge_(T):
 
 #: The double-precision RunJudge.
 RunJudge = RunJudge_[None]
+
+
+def _view(port, context):
+    """A vector input's value without the copy ``Eval`` makes (for code that only reads it)."""
+    return port.EvalBasicVector(context).get_value()
 
 
 #: Depths within this relative distance of the largest count as equally deep (see deepest_point).

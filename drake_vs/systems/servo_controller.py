@@ -97,9 +97,16 @@ def ServoController_(T):
             self._fixed_set = (feature_set_for(parameters, None, None, self.target_points)
                                if parameters.law in (Law.PBVS, Law.HYBRID) else None)
             self._declare_inputs(n)
+            # The (Measurement, Goal) of the inputs, computed once per change of the inputs: the
+            # law (update or cache) and the feature_error output both read it.
+            inputs = {self.input_port_ticket(port.get_index()) for port in self._used_inputs}
+            self._measurement_cache = self.DeclareCacheEntry(
+                "measurement", ValueProducer(allocate=lambda: Value[object](()),
+                                             calc=lambda context, value: value.set_value(self.measurement(context))),
+                inputs)
             self._declare_law_outputs()
             self.feature_error_output = self.DeclareVectorOutputPort(
-                "feature_error", error_size(n, parameters.law), self._calc_error)
+                "feature_error", error_size(n, parameters.law), self._calc_error, {self._measurement_cache.ticket()})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.num_points, other.parameters, other.target_points, other.tracking,
@@ -188,14 +195,14 @@ def ServoController_(T):
 
         def compute_law(self, context):
             """``(twist, condition)`` of the law on the inputs in ``context``."""
-            return self.evaluate(*self.measurement(context), self._gain(context))[:2]
+            return self.evaluate(*self._measurement_cache.Eval(context), self._gain(context))[:2]
 
         def compute_twist(self, context):
             return self.compute_law(context)[0]
 
         def stop_reason(self, context) -> str | None:
             """None, or why the law on the inputs in ``context`` commands a zero twist."""
-            return self.evaluate(*self.measurement(context), self._gain(context))[2]
+            return self.evaluate(*self._measurement_cache.Eval(context), self._gain(context))[2]
 
         def _calc_law(self, context, value):
             value.set_value(self.compute_law(context))
@@ -207,7 +214,7 @@ def ServoController_(T):
             discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
 
         def _calc_error(self, context, output):
-            output.SetFromVector(self.error_on(*self.measurement(context)))
+            output.SetFromVector(self.error_on(*self._measurement_cache.Eval(context)))
 
         def error_on(self, m: Measurement, g: Goal) -> np.ndarray:
             """The ``feature_error`` output for a measurement: e with zeros for lost points (and
