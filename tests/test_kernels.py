@@ -584,3 +584,45 @@ def test_pose_refinement_agrees_with_the_python_path(rng):
         np.testing.assert_allclose(got.residual, expected.residual, rtol=0, atol=1e-9)
     with kernels.python_only():  # the Python path when the kernels are off
         assert refine_pose(R0, p0, points, xy, K2).iterations == expected.iterations
+
+
+def test_homography_start_agrees_with_the_python_path(rng):
+    """The compiled plane-pose start (src/homography.hpp) against homography_pose_python: the
+    same pose to rounding on random coplanar targets and views, exact and noisy, and the same
+    LinearStartError on degenerate input."""
+    from drake_vs.features.rotation import rotation_from_theta_u
+    from drake_vs.pose import PoseTarget
+    from drake_vs.pose.linear import LinearStartError, homography_pose, homography_pose_python
+
+    if not native.uses_scipy_lapack():
+        pytest.skip("the compiled start needs SciPy's LAPACK")
+    for trial in range(300):
+        k = int(rng.integers(4, 9))
+        plane = np.column_stack([rng.uniform(-0.08, 0.08, size=(k, 2)), np.zeros(k)])
+        tilt = rotation_from_theta_u(rng.normal(scale=0.5, size=3))
+        points = plane @ tilt.T + rng.normal(scale=0.02, size=3)  # coplanar, in any plane of O
+        geometry = PoseTarget(points).geometry(None)
+        assert geometry.kind == "coplanar"
+        R_true = rotation_from_theta_u(rng.normal(scale=0.5, size=3))
+        p_true = np.array([0.0, 0.0, 0.5]) + rng.normal(scale=0.05, size=3)
+        p_C = points @ R_true.T + p_true
+        xy = p_C[:, :2] / p_C[:, 2:]
+        if trial % 2:
+            xy = xy + rng.normal(scale=0.5 / 800.0, size=xy.shape)
+        try:
+            R_py, p_py = homography_pose_python(geometry, xy)
+        except LinearStartError as error:  # a noisy near-degenerate view: the same refusal
+            with pytest.raises(LinearStartError, match=str(error)):
+                homography_pose(geometry, xy)
+            continue
+        R_c, p_c = homography_pose(geometry, xy)
+        np.testing.assert_allclose(R_c, R_py, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(p_c, p_py, rtol=0, atol=1e-9)
+        if trial % 2 == 0:  # exact pixels: the start is the pose itself
+            np.testing.assert_allclose(R_c, R_true, atol=1e-9)
+            np.testing.assert_allclose(p_c, p_true, atol=1e-9)
+    geometry = PoseTarget(np.array([[0.0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0, 0.1, 0]])).geometry(None)
+    for xy, why in ((np.full((4, 2), 0.1), "coincide"), (np.array([[0.0, 0], [0.1, 0.0], [0.2, 0], [0.3, 0.0]]), "degenerate")):
+        for function in (homography_pose, homography_pose_python):
+            with pytest.raises(LinearStartError, match=why):
+                function(geometry, xy)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_vs import kernels
 from drake_vs._lapack import dgesdd, dposv, dsyevd  # SciPy's, without importing scipy.linalg
 from drake_vs.pose.target import TargetGeometry
 
@@ -61,8 +62,31 @@ def nearest_rotation(M) -> np.ndarray:
     return R
 
 
+_HOMOGRAPHY_ERRORS = {1: "all image points coincide",
+                      2: "the homography is not determined (the points are degenerate)",
+                      3: "no plane pose puts every point in front of the camera"}
+
+
 def homography_pose(geometry: TargetGeometry, xy):
-    """``(R_CO, p_CO)`` of a coplanar target from its normalized image points (k, 2)."""
+    """``(R_CO, p_CO)`` of a coplanar target from its normalized image points (k, 2).
+
+    With the compiled kernels (and SciPy's LAPACK registered) it runs in C++
+    (src/homography.hpp, the same steps: equal to rounding); :func:`homography_pose_python`
+    is the reference."""
+    native = kernels.active()
+    if native is not None and native.uses_scipy_lapack():
+        status, R_CO, p_CO = native.homography_pose(np.asarray(xy, dtype=float), geometry.plane_coordinates,
+                                                    float(geometry.plane_scale), geometry.plane_basis,
+                                                    geometry.centroid)
+        if status == 0:
+            return R_CO, p_CO
+        if status in _HOMOGRAPHY_ERRORS:
+            raise LinearStartError(_HOMOGRAPHY_ERRORS[status])
+    return homography_pose_python(geometry, xy)
+
+
+def homography_pose_python(geometry: TargetGeometry, xy):
+    """:func:`homography_pose` in NumPy (the reference)."""
     ab = geometry.plane_coordinates
     H = homography(geometry, xy)
     # Projective depths of the points: positive in front of the camera.

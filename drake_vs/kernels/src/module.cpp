@@ -13,6 +13,7 @@
 #include "ibvs.hpp"
 #include "pose.hpp"
 #include "pose_refine.hpp"
+#include "homography.hpp"
 #include "projection.hpp"
 #include "stop_check.hpp"
 
@@ -277,6 +278,21 @@ py::tuple refine_pose(const Array& R, const Array& p, const Array& points_O, con
   return py::make_tuple(R_out, p_out, result.rms, result.iterations, result.converged, result.reason, J, r);
 }
 
+// homography_pose of drake_vs/pose/linear.py: (status, R_CO (3, 3), p_CO (3,)); status 0 ok,
+// 1 coincident points, 2 degenerate homography, 3 a point behind the camera, 4 no LAPACK.
+py::tuple homography_pose(const Array& xy, const Array& plane_coordinates, double plane_scale,
+                          const Array& plane_basis, const Array& centroid) {
+  const py::ssize_t k = xy.ndim() == 2 ? xy.shape(0) : -1;
+  if (k < 1) throw py::value_error("homography_pose: xy must be a k x 2 array");
+  py::array_t<double> R({py::ssize_t(3), py::ssize_t(3)});
+  auto p = new_vector(3);
+  const auto status = k::homography_pose(
+      matrix_data(xy, k, 2, "homography_pose: xy"), matrix_data(plane_coordinates, k, 2, "homography_pose: plane_coordinates"),
+      static_cast<int>(k), plane_scale, matrix_data(plane_basis, 3, 3, "homography_pose: plane_basis"),
+      vector_data(centroid, 3, "homography_pose: centroid"), R.mutable_data(), p.mutable_data());
+  return py::make_tuple(static_cast<int>(status), R, p);
+}
+
 py::tuple se3_exp_increment(const Array& twist, double dt) {
   auto q = new_vector(4), p = new_vector(3);
   k::se3_exp_increment(vector_data(twist, 6, "se3_exp_increment: twist"), dt, q.mutable_data(), p.mutable_data());
@@ -392,6 +408,8 @@ PYBIND11_MODULE(_native, m) {
   m.def("refine_pose", &refine_pose, py::arg("R"), py::arg("p"), py::arg("points_O"), py::arg("xy_measured"),
         py::arg("K2"), py::arg("max_iterations"), py::arg("tolerance"), py::arg("min_depth"),
         py::arg("relative_cost_tolerance"));
+  m.def("homography_pose", &homography_pose, py::arg("xy"), py::arg("plane_coordinates"), py::arg("plane_scale"),
+        py::arg("plane_basis"), py::arg("centroid"));
   m.def("se3_exp_increment", &se3_exp_increment, py::arg("twist"), py::arg("dt"));
   m.def("compose_pose_with_increment", &compose_pose_with_increment, py::arg("pose_WA"), py::arg("q_AB"),
         py::arg("p_AB"));
