@@ -31,6 +31,9 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
     usable points give a zero twist and an infinite condition).
     ``.update(s, Z, s_star, Z_star, feature_valid, twist_out) -> condition``: the same twist
     written into ``twist_out`` (a writable contiguous array of 6: the sampled controller's state).
+    ``.batch_update(s (B*2N), Z (B*N), s_star, Z_star, active (B), twists_out (B*6), conditions_out (B), jacobi=False)``:
+    the law on every active run of a batch, in place (BatchedIbvsController); ``jacobi`` picks
+    the one-sided Jacobi SVD (faster, ~1e-15) over SciPy's LAPACK (the single run's bits).
     ``.feature_error(s, s_star, Z, feature_valid=None)``: ``s - s*`` with unusable rows zeroed.
     Build it with :func:`ibvs_law`.
 ``StopCheck(num_points, tolerance, max_depth, local_minimum_factor2, check_local_minimum, stop_on_loss, singular_condition)``
@@ -44,7 +47,13 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
     storage), no allocation.
 ``se3_exp_increment(twist, dt) -> (q (4,), p (3,))``, ``compose_pose_with_increment(pose_WA, q_AB, p_AB)``
     the pieces of the hold (half-angle form, series for the cancelling coefficient).
-``interaction_matrix(s, Z) -> (2N, 6)``, ``pseudo_inverse_apply(L, e, damped, damping) -> (x, condition)``,
+``refine_pose(R, p, points_O, xy_measured, K2, max_iterations, tolerance, min_depth, relative_cost_tolerance)``
+    ``-> (R, p, rms, iterations, converged, reason_code, jacobian, residual)``: the pose
+    estimate's Gauss-Newton (drake_vs.pose.refine.refine_pose).
+``homography_pose(xy, plane_coordinates, plane_scale, plane_basis, centroid) -> (status, R_CO, p_CO)``
+    a coplanar target's linear pose start (drake_vs.pose.linear.homography_pose; needs SciPy's LAPACK).
+``DotTracker(...)``, ``dot_tracker_supported()``: the windowed dot tracking of drake_vs.dots (src/dots.hpp).
+``interaction_matrix(s, Z) -> (2N, 6)``, ``pseudo_inverse_apply(L, e, damped, damping, jacobi=False) -> (x, condition)``,
 ``saturate_twist(twist, max_linear_speed, max_angular_speed)`` (a bound <= 0: none),
 ``relative_rotation_and_position(pose_WA, pose_WB) -> (R_AB, p_AB)``.
 """
