@@ -139,10 +139,6 @@ class BatchedIbvsController(LeafSystem):
         self.interaction_condition_output = self.DeclareStateOutputPort("interaction_condition", self._condition_state)
 
     def _update(self, context, discrete_state):
-        active = self.active_input.Eval(context) > 0.5
-        if not active.any():
-            return
-        n, b = self.num_points, self.batch
         if self._law_kernel is not None:  # each active run's twist, as the single-run law computes it
             self._law_kernel.batch_update(
                 self.features_input.EvalBasicVector(context).get_value(),
@@ -152,6 +148,10 @@ class BatchedIbvsController(LeafSystem):
                 discrete_state.get_mutable_vector(self._condition_state).get_mutable_value(),
                 jacobi=not self.lapack_svd)
             return
+        active = self.active_input.Eval(context) > 0.5
+        if not active.any():
+            return
+        n, b = self.num_points, self.batch
         s = self.features_input.Eval(context).reshape(b, 2 * n)[active]
         Z = self.depths_input.Eval(context).reshape(b, n)[active]
         twists, conditions = batched_ibvs_twists(s, Z, self.desired_features, self.desired_depths, self.parameters,
@@ -209,12 +209,12 @@ class BatchedRunJudge(LeafSystem):
         """(B, width) judge state (columns :data:`JUDGE_COLUMNS`, then depths, then visibility)."""
         return context.get_discrete_state(self._state).get_value().reshape(self.batch, self.width)
 
-    def all_done(self, context) -> bool:
-        return not (self.table(context)[:, 0] > 0.5).any()
-
     def ended_count(self, context) -> int:
         """How many runs the judge has ended so far."""
         return int(np.count_nonzero(self.table(context)[:, 0] <= 0.5))
+
+    def all_done(self, context) -> bool:
+        return self.ended_count(context) == self.batch
 
     def _judge(self, context, discrete_state):
         table = self.table(context).copy()

@@ -1,7 +1,7 @@
 // The linear start of a coplanar target's pose from its normalized image points: the compiled
 // twin of drake_vs/pose/linear.py (homography, homography_pose, nearest_rotation).  The DLT of
 // the plane-to-image homography H ~ [r1 r2 t] (Hartley-normalized both sides), its null vector
-// by SciPy's LAPACK dgesdd (full SVD, through lapack.hpp's registered routines), then Zhang's
+// by SciPy's LAPACK dgesdd (full SVD, lapack.hpp's scipy_dgesdd), then Zhang's
 // decomposition: the scale from the norms of the first two columns, the sign that puts the
 // points in front of the camera, the nearest rotation to [r1 r2 r1 x r2] (a 3 x 3 SVD).
 //
@@ -19,23 +19,6 @@ namespace drake_vs_kernels {
 // Results of homography_pose (the messages are linear.py's LinearStartError texts).
 enum class HomographyStatus { kOk = 0, kCoincident = 1, kDegenerate = 2, kBehind = 3, kNoLapack = 4 };
 
-namespace homography_detail {
-
-// Full SVD of a column-major m x n matrix a (destroyed): sigma (min(m, n)), U (m x m), Vt (n x n),
-// both column-major.  False if LAPACK reports an error.
-inline bool full_svd(double* a, int m, int n, double* sigma, double* U, double* Vt) {
-  const int k = std::min(m, n);
-  // f2py's default workspace for dgesdd with full vectors.
-  const int lwork = std::max(4 * k * k + std::max(m, n) + 9 * k, 1);
-  std::vector<double> work(lwork);
-  std::vector<int> iwork(8 * static_cast<std::size_t>(k));
-  const char jobz = 'A';
-  int info = 0;
-  scipy_lapack().dgesdd(&jobz, &m, &n, a, &m, sigma, U, &m, Vt, &n, work.data(), &lwork, iwork.data(), &info, 1);
-  return info == 0;
-}
-
-}  // namespace homography_detail
 
 // (R_CO, p_CO) of a coplanar target from its normalized image points xy (k x 2): ab (k x 2) the
 // points' in-plane coordinates, plane_scale Hartley's factor for them, plane_basis (3 x 3, the
@@ -43,7 +26,6 @@ inline bool full_svd(double* a, int m, int n, double* sigma, double* U, double* 
 inline HomographyStatus homography_pose(const double* xy, const double* ab, int k, double plane_scale,
                                         const double* plane_basis, const double* centroid, double* R_CO,
                                         double* p_CO) {
-  namespace hd = homography_detail;
   if (!scipy_lapack().ready()) return HomographyStatus::kNoLapack;
   double mean[2] = {0.0, 0.0};
   for (int i = 0; i < k; ++i) {
@@ -74,7 +56,7 @@ inline HomographyStatus homography_pose(const double* xy, const double* ab, int 
   }
   const int s_count = std::min(m, n);
   std::vector<double> sigma(s_count), U(static_cast<std::size_t>(m) * m), Vt(81);
-  if (!hd::full_svd(A.data(), m, n, sigma.data(), U.data(), Vt.data())) return HomographyStatus::kDegenerate;
+  if (scipy_dgesdd('A', m, n, A.data(), sigma.data(), U.data(), Vt.data()) != 0) return HomographyStatus::kDegenerate;
   if (!(sigma[7] > 1e-12 * sigma[0])) return HomographyStatus::kDegenerate;
   // The last right singular vector: row 8 of Vt (column-major 9 x 9: entry (8, j) at j * 9 + 8).
   double Hn[9];
@@ -117,7 +99,7 @@ inline HomographyStatus homography_pose(const double* xy, const double* ab, int 
   double a[9], s3[3], U3[9], V3t[9];
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) a[c * 3 + r] = M[3 * r + c];
-  if (!hd::full_svd(a, 3, 3, s3, U3, V3t)) return HomographyStatus::kDegenerate;
+  if (scipy_dgesdd('A', 3, 3, a, s3, U3, V3t) != 0) return HomographyStatus::kDegenerate;
   auto u = [&](int r, int c) { return U3[c * 3 + r]; };
   auto vt = [&](int r, int c) { return V3t[c * 3 + r]; };
   double N[9];

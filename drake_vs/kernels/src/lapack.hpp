@@ -55,28 +55,37 @@ inline void transposed_product(const double* A, int rows, int cols, const double
   scipy_lapack().dgemv(&trans, &rows, &cols, &one, A, &rows, x, &inc, &zero, y, &inc, 1);
 }
 
+// SciPy's dgesdd as its f2py wrapper calls it (the workspace size can select LAPACK's code path,
+// so it is f2py's default): a column-major m x n matrix a (destroyed), jobz 'S' (thin: U m x k,
+// Vt k x n) or 'A' (full: U m x m, Vt n x n), sigma the k = min(m, n) singular values.  Returns
+// LAPACK's info (0: success).
+inline int scipy_dgesdd(char jobz, int m, int n, double* a, double* sigma, double* U, double* Vt) {
+  const int k = std::min(m, n);
+  const int lwork = std::max(4 * k * k + std::max(m, n) + 9 * k, 1);
+  const int ldvt = jobz == 'A' ? n : k;
+  std::vector<double> work(lwork);
+  std::vector<int> iwork(8 * static_cast<std::size_t>(k));
+  int info = 0;
+  scipy_lapack().dgesdd(&jobz, &m, &n, a, &m, sigma, U, &m, Vt, &ldvt, work.data(), &lwork, iwork.data(), &info, 1);
+  return info;
+}
+
 // x = A^+ e (plain: numpy.linalg.pinv's cutoff; damped: sigma / (sigma^2 + damping^2)) for a
 // row-major m x n A, with the arithmetic of drake_vs.control_law.pseudo_inverse_apply step by step.
 inline PseudoInverseResult pseudo_inverse_apply_lapack(const double* A, int m, int n, const double* e,
                                                        PseudoInverseKind kind, double damping, double* x) {
   const int k = std::min(m, n);
-  // f2py's default workspace for dgesdd with vectors (the size can select LAPACK's code path).
-  const int lwork = std::max(4 * k * k + std::max(m, n) + 9 * k, 1);
   std::vector<double> buffer(static_cast<std::size_t>(m) * n + k + static_cast<std::size_t>(m) * k +
-                             static_cast<std::size_t>(k) * n + lwork + 2 * k);
+                             static_cast<std::size_t>(k) * n + 2 * k);
   double* a = buffer.data();  // column-major copy, destroyed by dgesdd
   double* sigma = a + m * n;
   double* U = sigma + k;
   double* Vt = U + m * k;
-  double* work = Vt + k * n;
-  double* t = work + lwork;   // e . U
+  double* t = Vt + k * n;     // e . U
   double* y = t + k;          // t weighted per singular value
-  std::vector<int> iwork(8 * static_cast<std::size_t>(k));
   for (int i = 0; i < m; ++i)
     for (int j = 0; j < n; ++j) a[j * m + i] = A[i * n + j];
-  const char jobz = 'S';
-  int info = 0;
-  scipy_lapack().dgesdd(&jobz, &m, &n, a, &m, sigma, U, &m, Vt, &k, work, &lwork, iwork.data(), &info, 1);
+  const int info = scipy_dgesdd('S', m, n, a, sigma, U, Vt);
   if (info != 0) throw SvdNotConvergedError("dgesdd info " + std::to_string(info));
   const double largest = sigma[0], smallest = sigma[k - 1];
   const double condition = smallest > 0.0 ? largest / smallest : kInf;
