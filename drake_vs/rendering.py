@@ -26,9 +26,9 @@ from pydrake.systems.sensors import CameraConfig, CameraInfo, RgbdSensor
 
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.scenario.errors import ScenarioError
+from drake_vs.scenario.sensor import RENDERERS  # the render engines sensor.renderer names
 
-#: The render engines a rendered camera can use (``sensor.renderer``), and the default.
-RENDERERS = ("vtk", "gl")
+#: The default render engine.
 RENDERER = "vtk"
 #: Drake's class name of each engine (CameraConfig.renderer_class).
 RENDERER_CLASSES = {"vtk": "RenderEngineVtk", "gl": "RenderEngineGl"}

@@ -23,7 +23,7 @@ CALIBRATION_RANGES = {"fx_scale": Range(1e-3, 1e3), "fy_scale": Range(1e-3, 1e3)
                       "cx_offset": Range(-1e5, 1e5, unit="px"), "cy_offset": Range(-1e5, 1e5, unit="px"),
                       "extrinsic_rotation_deg": Range(-180, 180, unit="deg")}
 DEPTH_SOURCES = ("image", "model")
-#: The render engines (drake_vs.rendering.RENDERERS; not imported: scenarios load without pydrake).
+#: The render engines a rendered camera can use (drake_vs.rendering builds them).
 RENDERERS = ("vtk", "gl")
 
 
@@ -60,14 +60,11 @@ class CalibrationErrorConfig:
     def extrinsic_rotation(self) -> np.ndarray:
         """``R = Rot(r)`` (3 x 3, believed camera frame to true camera frame), the identity when
         there is no extrinsic error."""
-        r = np.radians(np.asarray(self.extrinsic_rotation_deg, dtype=float))
-        angle = float(np.linalg.norm(r))
-        if angle == 0.0:
+        if not self.has_extrinsic_error():
             return np.eye(3)
-        from pydrake.common.eigen_geometry import AngleAxis
-        from pydrake.math import RotationMatrix
+        from drake_vs.features.rotation import rotation_from_theta_u  # on use: start-up
 
-        return RotationMatrix(AngleAxis(angle, r / angle)).matrix()
+        return rotation_from_theta_u(np.radians(np.asarray(self.extrinsic_rotation_deg, dtype=float)))
 
     def believed(self, K: CameraIntrinsics) -> CameraIntrinsics:
         """The believed intrinsics given the true ``K`` (``K`` itself when there is no error)."""
