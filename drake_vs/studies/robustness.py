@@ -49,6 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_vs.camera_mount import EYE_TO_HAND
 from drake_vs.scenario import Scenario, ScenarioError, make_intrinsics, scenario_with
 from drake_vs.se3 import pose_vector_from_rigid_transform
 from drake_vs.studies.runs import Run
@@ -98,7 +99,7 @@ def extrinsic_overrides(theta_deg: float, axis) -> dict:
 def check_extrinsic(scenario: Scenario) -> None:
     """Extrinsic errors need an eye-to-hand arm (the believed camera-to-base transform)."""
     robot = scenario.robot
-    if robot is None or robot.mount != "eye_to_hand":
+    if robot is None or robot.mount != EYE_TO_HAND:
         has = "a free camera" if robot is None else f"robot.mount: {robot.mount}"
         raise ScenarioError(f"--extrinsic-errors: {scenario.name} has {has}; an extrinsic error rotates the "
                             "believed camera-to-base transform X_WC of an eye-to-hand arm (robot.mount: eye_to_hand, "
@@ -154,7 +155,7 @@ def trajectory_metrics(result, run, nominal=None) -> dict:
         out[f"rms_{a}_mm"] = float(rms[i])
     out["rms_total_mm"] = float(np.sqrt((rms ** 2).sum()))
     scenario = loop.scenario
-    if scenario.robot is not None and scenario.robot.mount == "eye_to_hand":
+    if scenario.robot is not None and scenario.robot.mount == EYE_TO_HAND:
         out["base_offset_mm"] = base_offset(scenario, log.pose_CO[-1]) * 1e3
     return out
 
