@@ -138,6 +138,16 @@ class DotDetectorParams:
     window_radius_factor: float = 3.0
     window_margin: float = 8.0
 
+    @property
+    def chroma_prefilter(self) -> int:
+        """The integer chroma (max - min of R, G, B) below which a pixel cannot pass the
+        saturation and value tests (a cheap necessary condition)."""
+        return max(1, int(math.floor(self.min_saturation * self.min_value)))
+
+    @property
+    def cos_hue_tolerance(self) -> float:
+        return math.cos(math.radians(self.hue_tolerance_deg))
+
     def __post_init__(self):
         if not 0.0 < self.hue_tolerance_deg < 90.0:
             raise ValueError(f"dot detector: hue_tolerance_deg must be in (0, 90), got {self.hue_tolerance_deg}")
@@ -278,7 +288,7 @@ def _classify(rgb, projection, params: DotDetectorParams) -> np.ndarray:
     np.subtract(mx, chroma, out=chroma)  # max - min
     labels = np.full(h * w, -1, dtype=np.int8)
     # Cheap integer pre-filter (a necessary condition), then the exact tests on the survivors.
-    idx = np.flatnonzero(chroma >= max(1, int(math.floor(params.min_saturation * params.min_value))))
+    idx = np.flatnonzero(chroma >= params.chroma_prefilter)
     if idx.size:
         X = flat[idx, :3].astype(np.float32) @ projection  # chroma vector, then its hue projections
         proj = X[:, 2:]
@@ -286,7 +296,7 @@ def _classify(rgb, projection, params: DotDetectorParams) -> np.ndarray:
         mxs = mx[idx].astype(np.float32)
         keep = ((mxs >= params.min_value) & (chroma[idx] >= params.min_saturation * mxs)
                 & (proj[np.arange(idx.size), best]
-                   >= math.cos(math.radians(params.hue_tolerance_deg)) * np.hypot(X[:, 0], X[:, 1])))
+                   >= params.cos_hue_tolerance * np.hypot(X[:, 0], X[:, 1])))
         labels[idx[keep]] = best[keep]
     return labels.reshape(h, w)
 
@@ -539,9 +549,8 @@ def _compiled_tracker(projection, params: DotDetectorParams):
     if module is None or not module.dot_tracker_supported():
         return None
     p = params
-    return module.DotTracker(projection, float(p.min_saturation), float(p.min_value),
-                             math.cos(math.radians(p.hue_tolerance_deg)),
-                             max(1, int(math.floor(p.min_saturation * p.min_value))), float(p.min_area),
+    return module.DotTracker(projection, float(p.min_saturation), float(p.min_value), p.cos_hue_tolerance,
+                             p.chroma_prefilter, float(p.min_area),
                              float(p.max_area), int(p.edge_band), int(p.border_margin), int(p.merge_distance),
                              float(p.max_area_change))
 
