@@ -210,8 +210,8 @@ def RunJudge_(T):
 
         def _judge_visual(self, context):
             if self._stop_check is not None:
-                def view(port):
-                    return _view(port, context)
+                def view(port):  # the input's value without the copy Eval makes (the kernel reads it)
+                    return port.EvalBasicVector(context).get_value()
 
                 code = self._stop_check.check(
                     view(self.features_input), view(self.desired_features_input), view(self.depths_input),
@@ -225,8 +225,8 @@ def RunJudge_(T):
             """The visual checks in Python: the reference, and the messages."""
             rules = self.rules
 
-            def view(port):
-                return _view(port, context)
+            def view(port):  # the input's value without the copy Eval makes (only read here)
+                return port.EvalBasicVector(context).get_value()
 
             s = view(self.features_input)
             Z = view(self.depths_input)
@@ -291,11 +291,6 @@ def RunJudge_(T):
 
 #: The double-precision RunJudge.
 RunJudge = RunJudge_[None]
-
-
-def _view(port, context):
-    """A vector input's value without the copy ``Eval`` makes (for code that only reads it)."""
-    return port.EvalBasicVector(context).get_value()
 
 
 #: Depths within this relative distance of the largest count as equally deep (see deepest_point).
