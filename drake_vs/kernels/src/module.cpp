@@ -116,12 +116,7 @@ class IbvsLaw {
   py::tuple call(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star,
                  std::optional<Array> feature_valid) const {
     auto twist = new_vector(6);
-    const double* valid = feature_valid ? vector_data(*feature_valid, n_, "IbvsLaw: feature_valid") : nullptr;
-    const double condition = guarded([&] {
-      return k::ibvs_law(n_, vector_data(s, 2 * n_, "IbvsLaw: s"), vector_data(Z, n_, "IbvsLaw: Z"),
-                         vector_data(s_star, 2 * n_, "IbvsLaw: s_star"), vector_data(Z_star, n_, "IbvsLaw: Z_star"),
-                         valid, p_, twist.mutable_data());
-    });
+    const double condition = law_into(s, Z, s_star, Z_star, feature_valid, twist.mutable_data());
     return py::make_tuple(twist, condition);
   }
 
@@ -130,12 +125,7 @@ class IbvsLaw {
   double update(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star,
                 std::optional<Array> feature_valid, py::array_t<double> twist_out) const {
     double* twist = writable_data(twist_out, 6, "IbvsLaw.update: twist_out");
-    const double* valid = feature_valid ? vector_data(*feature_valid, n_, "IbvsLaw: feature_valid") : nullptr;
-    return guarded([&] {
-      return k::ibvs_law(n_, vector_data(s, 2 * n_, "IbvsLaw: s"), vector_data(Z, n_, "IbvsLaw: Z"),
-                         vector_data(s_star, 2 * n_, "IbvsLaw: s_star"), vector_data(Z_star, n_, "IbvsLaw: Z_star"),
-                         valid, p_, twist);
-    });
+    return law_into(s, Z, s_star, Z_star, feature_valid, twist);
   }
 
   // The law on B runs at once (the batched free camera): rows b with active[b] > 0.5 of s (B x 2N),
@@ -191,6 +181,20 @@ class IbvsLaw {
   }
 
   int num_points() const { return n_; }
+
+ private:
+  // The law on checked inputs into twist (6); returns the condition number.
+  double law_into(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star,
+                  const std::optional<Array>& feature_valid, double* twist) const {
+    const double* valid = feature_valid ? vector_data(*feature_valid, n_, "IbvsLaw: feature_valid") : nullptr;
+    return guarded([&] {
+      return k::ibvs_law(n_, vector_data(s, 2 * n_, "IbvsLaw: s"), vector_data(Z, n_, "IbvsLaw: Z"),
+                         vector_data(s_star, 2 * n_, "IbvsLaw: s_star"), vector_data(Z_star, n_, "IbvsLaw: Z_star"),
+                         valid, p_, twist);
+    });
+  }
+
+ public:
 
   template <typename F>
   static double guarded(F f) {
