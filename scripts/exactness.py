@@ -22,6 +22,23 @@ VARIANTS = {
     "tutorial4pts__continuous": ("tutorial4pts", {"controller.period": 0.0}),
     "rot90z__damped": ("rot90z", {"controller.pseudo_inverse": "damped", "controller.damping": 0.01}),
     "puma_eye_in_hand__desired": ("puma_eye_in_hand", {"controller.depth": "desired", "simulation.duration": 2.0}),
+    # the pose-based and partitioned laws (their compiled forms must not move them)
+    "tutorial4pts__pbvs_true": ("tutorial4pts", {"controller.law": "pbvs", "controller.pose_source": "true"}),
+    "tutorial4pts__pbvs_estimated": ("tutorial4pts", {"controller.law": "pbvs"}),
+    "tutorial4pts__pbvs_target_true": ("tutorial4pts", {"controller.law": "pbvs", "controller.pose_source": "true",
+                                                        "controller.pbvs_translation": "target_in_camera"}),
+    "tutorial4pts__pbvs_exact_hold": ("tutorial4pts", {"controller.law": "pbvs", "controller.pose_source": "true",
+                                                       "controller.discretization": "exact_hold"}),
+    "tutorial4pts__hybrid_true": ("tutorial4pts", {"controller.law": "hybrid", "controller.pose_source": "true"}),
+    "tutorial4pts__hybrid_estimated": ("tutorial4pts", {"controller.law": "hybrid"}),
+    "tutorial4pts__hybrid_continuous": ("tutorial4pts", {"controller.law": "hybrid", "controller.period": 0.0,
+                                                         "controller.pose_source": "true"}),
+    "rot180z__hybrid_mean": ("rot180z", {"controller.law": "hybrid", "controller.depth": "mean",
+                                         "controller.pose_source": "true"}),
+    "tutorial4pts__partitioned": ("tutorial4pts", {"controller.law": "partitioned"}),
+    "rot180z__partitioned": ("rot180z", {"controller.law": "partitioned"}),
+    "puma_eye_in_hand__pbvs": ("puma_eye_in_hand", {"controller.law": "pbvs", "simulation.duration": 2.0}),
+    "puma_eye_to_hand__hybrid": ("puma_eye_to_hand", {"controller.law": "hybrid", "simulation.duration": 2.0}),
 }
 
 

@@ -420,7 +420,8 @@ def test_free_camera_hold_compiled_agrees_with_python(rng):
 # ------------------------------------------------------------------ stop check (StopMonitor._judge)
 
 
-def reference_stop_code(s, s_star, Z, visible, twist, condition, tol, max_depth, factor2, ibvs, stop_on_loss):
+def reference_stop_code(s, s_star, Z, visible, twist, condition, tol, max_depth, factor2, ibvs, stop_on_loss,
+                        law_error=None, pose_valid=None):
     """The monitor's rules, written directly (the order decides which verdict wins)."""
     e = s - s_star
     finite_Z = Z[np.isfinite(Z)]
@@ -433,7 +434,14 @@ def reference_stop_code(s, s_star, Z, visible, twist, condition, tol, max_depth,
         e = e * np.repeat(v, 2)
     if finite_Z.size and finite_Z.max() > max_depth:
         return 3
-    if np.linalg.norm(e) < tol:
+    if pose_valid is not None and pose_valid[0] < 0.5:
+        return 7
+    if law_error is not None:
+        if not np.all(np.isfinite(law_error)):
+            return 1
+        if np.isfinite(condition) and np.linalg.norm(law_error) < tol:
+            return 4
+    elif np.linalg.norm(e) < tol:
         return 4
     if ibvs and twist @ twist < factor2 * (e @ e):
         return 5
@@ -456,14 +464,22 @@ def test_stop_check_agrees_with_the_monitor_rules(rng):
             s[rng.integers(2 * n)] = np.nan
         tol, max_depth, factor2 = 1e-6, 5.0, (1e-4 * 0.5) ** 2
         ibvs, stop_on_loss = bool(trial % 2), bool(trial % 3 == 0)
+        # a law with its own error (pbvs, hybrid: 6; partitioned: 2N + 2), and a pose estimate's flag
+        law_error = pose_valid = None
+        if trial % 4 == 1:
+            law_error = rng.normal(size=rng.choice([6, 2 * n + 2])) * rng.choice([1e-8, 1e-2])
+            if trial % 7 == 0:
+                law_error[0] = np.nan
+        if trial % 5 == 2:
+            pose_valid = np.array([float(rng.random() > 0.3)])
         check = native.StopCheck(n, tol, max_depth, factor2, ibvs, stop_on_loss, 1e8)
-        code = check.check(s, s_star, Z, visible, twist, condition)[0]
+        code = check.check(s, s_star, Z, visible, twist, condition, law_error=law_error, pose_valid=pose_valid)[0]
         unbounded = native.StopCheck(n, tol, np.inf, factor2, ibvs, stop_on_loss, 1e8)
-        assert unbounded.check(s, s_star, Z, visible, twist, condition, max_depth)[0] == code  # per-call bound
+        assert unbounded.check(s, s_star, Z, visible, twist, condition, max_depth, law_error, pose_valid)[0] == code
         assert code == reference_stop_code(s, s_star, Z, visible, twist, condition, tol, max_depth, factor2,
-                                           ibvs, stop_on_loss), trial
+                                           ibvs, stop_on_loss, law_error, pose_valid), trial
         seen.add(code)
-    assert seen == set(range(7))
+    assert seen == set(range(8))
 
 
 # ------------------------------------------------------------------ the fallback
@@ -502,6 +518,16 @@ FREE_CAMERA_VARIANTS = [
     ("tutorial4pts", {"controller.period": 0.0}),
     ("tutorial4pts", {"simulation.camera_motion": "integrate"}),
     ("rot90z", {"controller.pseudo_inverse": "damped", "controller.damping": 0.01}),
+    # the compiled pose-based laws (kernels.pose_law) and RelativePose
+    ("tutorial4pts", {"controller.law": "pbvs", "controller.pose_source": "true"}),
+    ("tutorial4pts", {"controller.law": "pbvs", "controller.pose_source": "true",
+                      "controller.pbvs_translation": "target_in_camera"}),
+    ("tutorial4pts", {"controller.law": "pbvs", "controller.pose_source": "true",
+                      "controller.discretization": "exact_hold"}),
+    ("tutorial4pts", {"controller.law": "hybrid"}),
+    ("tutorial4pts", {"controller.law": "hybrid", "controller.pose_source": "true", "controller.period": 0.0}),
+    ("rot180z", {"controller.law": "hybrid", "controller.pose_source": "true", "controller.depth": "mean"}),
+    ("tutorial4pts", {"controller.law": "partitioned"}),
 ]
 
 
@@ -526,13 +552,14 @@ def test_whole_runs_agree_with_the_python_path(name, changes):
         reference = simulate(scenario)
     # A continuous law keeps the Python projection (see PointCamera): the judge still compiles.
     assert (compiled.loop.point_camera._projector is not None) == (scenario.controller.period > 0)
-    # The compiled stop check knows IBVS's image rules; a law with its own error is judged in Python.
-    assert (compiled.loop.judge._stop_check is not None) == (scenario.controller.law == "ibvs")
+    # The compiled stop check knows every law's rules (a law with its own error converges on it).
+    assert compiled.loop.judge._stop_check is not None
     assert reference.loop.judge._stop_check is None
-    # The compiled IBVS law runs in the regulating controller, sampled or continuous.
+    # The compiled laws run in the regulating controller, sampled or continuous: IBVS, and the
+    # closed forms of pbvs and hybrid (partitioned stays in Python).
     controller = compiled.loop.controller.system
     uses_law_kernel = getattr(controller, "_law_kernel", None) is not None
-    assert uses_law_kernel == (scenario.controller.law == "ibvs" and not controller.tracking)
+    assert uses_law_kernel == (scenario.controller.law != "partitioned" and not controller.tracking)
     assert getattr(reference.loop.controller.system, "_law_kernel", None) is None
     assert reference.loop.point_camera._projector is None
     got, expected = compiled.log.columns(), reference.log.columns()

@@ -37,9 +37,11 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
     ``.feature_error(s, s_star, Z, feature_valid=None)``: ``s - s*`` with unusable rows zeroed.
     Build it with :func:`ibvs_law`.
 ``StopCheck(num_points, tolerance, max_depth, local_minimum_factor2, check_local_minimum, stop_on_loss, singular_condition)``
-    ``.check(s, s_star, Z, visible, twist, condition, max_depth=None) -> (code, error2, twist2, depth_max, deepest, visible_count)``:
+    ``.check(s, s_star, Z, visible, twist, condition, max_depth=None, law_error=None, pose_valid=None) -> (code, error2, twist2, depth_max, deepest, visible_count)``:
     the visual conditions of RunJudge (codes in :data:`STOP_CODES`); ``max_depth`` (m), if
-    given, replaces the constructor's bound for the call.
+    given, replaces the constructor's bound for the call; ``law_error`` (a pose-based or
+    partitioned law's error) replaces ``s - s*`` in the convergence test (while the law acts:
+    a finite condition); ``pose_valid`` (1) adds the pose estimate's check.
 ``held_pose_at(held (8,), twist (6,), t) -> pose (7,)``
     FreeCamera's exact hold: the pose at time t (s) of a camera at ``held[:7]`` at ``held[7]``.
 ``held_pose_at_into(held, twist, t, out)``
@@ -52,6 +54,14 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
     estimate's Gauss-Newton (drake_vs.pose.refine.refine_pose).
 ``homography_pose(xy, plane_coordinates, plane_scale, plane_basis, centroid) -> (status, R_CO, p_CO)``
     a coplanar target's linear pose start (drake_vs.pose.linear.homography_pose; needs SciPy's LAPACK).
+``PoseLaw(num_points, kind, gain, depth_mode, constant_depth, max_linear_speed, max_angular_speed, exact_hold, period, p_OP, reference_index)``
+    the closed forms of pbvs (kind 0 camera_in_desired, 1 target_in_camera) and hybrid (2)
+    (src/pose_laws.hpp; build it with :func:`pose_law`): ``law(features, desired_features,
+    feature_valid, pose_CO, pose_valid, desired_pose_CO) -> (twist, condition, reason)``
+    (reason codes in :data:`POSE_LAW_REASONS`), ``.update(..., twist_out) -> condition`` in
+    place, ``.error_into(..., out)`` the law's error e (6).
+``relative_pose_vector(pose_WC, pose_WO) -> pose_CO``, ``relative_pose_vector_into(pose_WC, pose_WO, out)``
+    RelativePose's X_CO = X_WC^-1 X_WO (unit quaternion, qw >= 0).
 ``DotTracker(...)``, ``dot_tracker_supported()``: the windowed dot tracking of drake_vs.dots (src/dots.hpp).
 ``interaction_matrix(s, Z) -> (2N, 6)``, ``pseudo_inverse_apply(L, e, damped, damping, jacobi=False) -> (x, condition)``,
 ``saturate_twist(twist, max_linear_speed, max_angular_speed)`` (a bound <= 0: none),
@@ -79,6 +89,7 @@ STOP_CODES = {
     4: "converged",
     5: "local minimum",
     6: "singular interaction matrix",
+    7: "the pose estimate is invalid",
 }
 
 
@@ -174,5 +185,47 @@ def ibvs_law(num_points: int, parameters):
                           float(p.constant_depth or 0.0))
 
 
-__all__ = ["ENV_VAR", "STOP_CODES", "KernelsUnavailableWarning", "active", "ibvs_law", "native",
-           "point_projector", "python_only"]
+#: PoseLaw reason codes (why the camera is stopped), each with the words the Python law's
+#: message (``ServoController.stop_reason``, which writes the message) contains.
+POSE_LAW_REASONS = {
+    0: None,
+    1: "the pose is not valid",
+    2: "not in front of the camera",
+    3: "not valid in the image",
+}
+
+
+def pose_law(num_points: int, parameters, target_points=None):
+    """A ``PoseLaw`` for a ServoController's parameters (``drake_vs.features.ServoParameters``),
+    or None when that configuration has no compiled form: only the closed forms with the plain
+    pseudo-inverse are compiled (pbvs in depth modes current and desired, hybrid in every mode,
+    the continuous or exact-hold discretization); the generic ``-lambda L_hat^+ e`` forms and
+    the partitioned law stay in Python.  ``target_points`` (N x 3, m, in O) give the hybrid
+    law's reference point."""
+    module = active()
+    if module is None:
+        raise RuntimeError("drake_vs.kernels: the compiled kernels are not active")
+    from drake_vs.features.hybrid import HybridFeatures
+    from drake_vs.features.laws import Discretization, Form, Law
+
+    p = parameters
+    if p.law not in (Law.PBVS, Law.HYBRID) or p.form is not Form.CLOSED or p.pseudo_inverse.value != "plain":
+        return None
+    depth_mode = _DEPTH_MODES[p.depth_mode.value]
+    p_OP, index = np.zeros(3), -1
+    if p.law is Law.PBVS:
+        if p.depth_mode.value not in ("current", "desired"):
+            return None
+        kind = 0 if p.pbvs_translation.value == "camera_in_desired" else 1
+    else:
+        kind = 2
+        reference = HybridFeatures.for_target(target_points, p.reference_point)
+        p_OP, index = reference.p_OP, -1 if reference.index is None else reference.index
+    return module.PoseLaw(int(num_points), kind, float(p.gain), depth_mode, float(p.constant_depth or 0.0),
+                          float(p.max_linear_speed or 0.0), float(p.max_angular_speed or 0.0),
+                          p.discretization is Discretization.EXACT_HOLD, float(p.period), np.asarray(p_OP, dtype=float),
+                          int(index))
+
+
+__all__ = ["ENV_VAR", "POSE_LAW_REASONS", "STOP_CODES", "KernelsUnavailableWarning", "active", "ibvs_law", "native",
+           "point_projector", "pose_law", "python_only"]

@@ -24,6 +24,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from drake_vs import kernels
 from drake_vs.features.rotation import quaternion_product, transform_point, unit_quaternion
 from drake_vs.se3 import POSE_VECTOR_SIZE, scalar_value
 
@@ -48,7 +49,10 @@ def RelativePose_(T):
             LeafSystem_[T].__init__(self, converter=converter)
             self.camera_pose_input = self.DeclareVectorInputPort("camera_pose", POSE_VECTOR_SIZE)
             self.target_pose_input = self.DeclareVectorInputPort("target_pose", POSE_VECTOR_SIZE)
-            self.pose_output = self.DeclareVectorOutputPort("pose_CO", POSE_VECTOR_SIZE, self._calc)
+            # The compiled relative pose (float): the Python function's bits, written in place.
+            self._kernel = kernels.active() if T is float else None
+            calc = self._calc if self._kernel is None else self._calc_kernel
+            self.pose_output = self.DeclareVectorOutputPort("pose_CO", POSE_VECTOR_SIZE, calc)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, converter=converter)
@@ -56,6 +60,11 @@ def RelativePose_(T):
         def _calc(self, context, output):
             output.SetFromVector(relative_pose_vector(self.camera_pose_input.Eval(context),
                                                       self.target_pose_input.Eval(context)))
+
+        def _calc_kernel(self, context, output):
+            self._kernel.relative_pose_vector_into(self.camera_pose_input.EvalBasicVector(context).get_value(),
+                                                   self.target_pose_input.EvalBasicVector(context).get_value(),
+                                                   output.get_mutable_value())
 
     return Impl
 

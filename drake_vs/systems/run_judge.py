@@ -153,10 +153,9 @@ def RunJudge_(T):
             if T is not float:
                 return
             native = kernels.active()
-            # The compiled check knows the image-error rules only: a law with its own error or a
-            # pose, and a tracking run's late convergence, are judged in Python at every sample.
-            image_rules_only = (law_error_size is None and not with_pose and rules.converge_after <= 0.0)
-            self._stop_check = None if native is None or not image_rules_only else native.StopCheck(
+            # The compiled check knows every visual rule but a tracking run's late convergence,
+            # which is judged in Python at every sample.
+            self._stop_check = None if native is None or rules.converge_after > 0.0 else native.StopCheck(
                 n, rules.tolerance, math.inf, self._factor2, rules.local_minimum, rules.stop_on_loss, SINGULAR_CONDITION)
             if timing.period is None:
                 self.DeclarePerStepPublishEvent(self._judge)
@@ -213,10 +212,12 @@ def RunJudge_(T):
                 def view(port):  # the input's value without the copy Eval makes (the kernel reads it)
                     return port.EvalBasicVector(context).get_value()
 
+                law_error, pose_valid = self.law_error_input, self.pose_valid_input
                 code = self._stop_check.check(
                     view(self.features_input), view(self.desired_features_input), view(self.depths_input),
                     view(self.valid_input), view(self.camera_twist_input),
-                    view(self.interaction_condition_input)[0], self.depth_limit(context))[0]
+                    view(self.interaction_condition_input)[0], self.depth_limit(context),
+                    None if law_error is None else view(law_error), None if pose_valid is None else view(pose_valid))[0]
                 if code == 0:
                     return None, ""
             return self._judge_visual_python(context)

@@ -62,6 +62,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from drake_vs import kernels
 from drake_vs.features import Goal, Law, Measurement, ServoParameters, feature_set_for, servo_law
 from drake_vs.features.base import FeatureUnavailable
 from drake_vs.features.points import MIN_POINTS
@@ -97,6 +98,12 @@ def ServoController_(T):
             self._fixed_set = (feature_set_for(parameters, None, None, self.target_points)
                                if parameters.law in (Law.PBVS, Law.HYBRID) else None)
             self._declare_inputs(n)
+            # The compiled law (float, the closed forms of pbvs and hybrid: see kernels.pose_law):
+            # one call per sample on views of the inputs, computing the Python law's bits.  The
+            # Python law stays the reference, AutoDiffXd's path and the writer of stop reasons.
+            self._law_kernel = None
+            if T is float and not self.tracking and parameters.uses_pose and kernels.active() is not None:
+                self._law_kernel = kernels.pose_law(n, parameters, self.target_points)
             # The (Measurement, Goal) of the inputs, computed once per change of the inputs: the
             # law (update or cache) and the feature_error output both read it.
             inputs = {self.input_port_ticket(port.get_index()) for port in self._used_inputs}
@@ -105,8 +112,12 @@ def ServoController_(T):
                                              calc=lambda context, value: value.set_value(self.measurement(context))),
                 inputs)
             self._declare_law_outputs()
-            self.feature_error_output = self.DeclareVectorOutputPort(
-                "feature_error", error_size(n, parameters.law), self._calc_error, {self._measurement_cache.ticket()})
+            if self._law_kernel is None:
+                self.feature_error_output = self.DeclareVectorOutputPort(
+                    "feature_error", error_size(n, parameters.law), self._calc_error, {self._measurement_cache.ticket()})
+            else:
+                self.feature_error_output = self.DeclareVectorOutputPort(
+                    "feature_error", 6, self._calc_error_kernel, inputs)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.num_points, other.parameters, other.target_points, other.tracking,
@@ -137,16 +148,18 @@ def ServoController_(T):
                 self._twist_state = self.DeclareDiscreteState(TWIST_SIZE)
                 self._condition_state = self.DeclareDiscreteState(1)
                 self._sample_time_state = self.DeclareDiscreteState(np.full(1, np.nan))
-                self.DeclarePeriodicDiscreteUpdateEvent(self.parameters.period, 0.0, self._update_twist)
-                self.DeclareInitializationDiscreteUpdateEvent(self._update_twist)
+                update = self._update_twist if self._law_kernel is None else self._update_twist_kernel
+                self.DeclarePeriodicDiscreteUpdateEvent(self.parameters.period, 0.0, update)
+                self.DeclareInitializationDiscreteUpdateEvent(update)
                 self.camera_twist_output = self.DeclareStateOutputPort("camera_twist", self._twist_state)
                 self.interaction_condition_output = self.DeclareStateOutputPort(
                     "interaction_condition", self._condition_state)
                 self.sample_time_output = self.DeclareStateOutputPort("sample_time", self._sample_time_state)
                 return
             inputs = {self.input_port_ticket(port.get_index()) for port in self._used_inputs}
+            calc = self._calc_law if self._law_kernel is None else self._calc_law_kernel
             self._law_cache = self.DeclareCacheEntry(
-                "servo_law", ValueProducer(allocate=lambda: Value[object](()), calc=self._calc_law), inputs)
+                "servo_law", ValueProducer(allocate=lambda: Value[object](()), calc=calc), inputs)
             self.camera_twist_output = self.DeclareVectorOutputPort(
                 "camera_twist", TWIST_SIZE,
                 lambda context, out: out.SetFromVector(self._law_cache.Eval(context)[0]),
@@ -212,6 +225,32 @@ def ServoController_(T):
             discrete_state.get_mutable_vector(self._twist_state).SetFromVector(twist)
             discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
             discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
+
+        # -- the compiled law (pbvs, hybrid)
+        def _kernel_inputs(self, context):
+            """The compiled law's inputs as views of their values (``EvalBasicVector``: no copy;
+            the kernel only reads them); the optional validity flags None when unconnected."""
+            valid, pose_valid = self.feature_valid_input, self.pose_valid_input
+            return (self.features_input.EvalBasicVector(context).get_value(),
+                    self.desired_features_input.EvalBasicVector(context).get_value(),
+                    valid.EvalBasicVector(context).get_value() if valid.HasValue(context) else None,
+                    self.pose_input.EvalBasicVector(context).get_value(),
+                    pose_valid.EvalBasicVector(context).get_value() if pose_valid.HasValue(context) else None,
+                    self.desired_pose_input.EvalBasicVector(context).get_value())
+
+        def _calc_law_kernel(self, context, value):
+            value.set_value(self._law_kernel(*self._kernel_inputs(context))[:2])
+
+        def _update_twist_kernel(self, context, discrete_state):
+            """:meth:`_update_twist` through the compiled law, the twist written into the state
+            in place."""
+            condition = self._law_kernel.update(
+                *self._kernel_inputs(context), discrete_state.get_mutable_vector(self._twist_state).get_mutable_value())
+            discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
+            discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
+
+        def _calc_error_kernel(self, context, output):
+            self._law_kernel.error_into(*self._kernel_inputs(context), output.get_mutable_value())
 
         def _calc_error(self, context, output):
             output.SetFromVector(self.error_on(*self._measurement_cache.Eval(context)))

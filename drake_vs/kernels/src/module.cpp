@@ -21,6 +21,7 @@ namespace py = pybind11;
 namespace k = drake_vs_kernels;
 
 void bind_dots(py::module_& m);  // dots_bindings.cpp
+void bind_pose_laws(py::module_& m);  // pose_laws_bindings.cpp
 
 namespace {
 
@@ -349,14 +350,18 @@ class StopCheck {
         p_{tolerance, max_depth, local_minimum_factor2, check_local_minimum, stop_on_loss, singular_condition} {}
 
   // max_depth (m), if given, replaces the constructor's bound for this call (a per-run parameter).
+  // law_error (a law's own error, any size) and pose_valid (1), if given, add those checks.
   py::tuple check(const Array& s, const Array& s_star, const Array& Z, const Array& visible, const Array& twist,
-                  double condition, std::optional<double> max_depth) const {
+                  double condition, std::optional<double> max_depth, std::optional<Array> law_error,
+                  std::optional<Array> pose_valid) const {
     k::StopCheckParameters p = p_;
     if (max_depth) p.max_depth = *max_depth;
     const k::StopCheckResult r = k::stop_check(
         n_, vector_data(s, 2 * n_, "StopCheck: s"), vector_data(s_star, 2 * n_, "StopCheck: s_star"),
         vector_data(Z, n_, "StopCheck: Z"), vector_data(visible, n_, "StopCheck: visible"),
-        vector_data(twist, 6, "StopCheck: twist"), condition, p);
+        vector_data(twist, 6, "StopCheck: twist"), condition, p, law_error ? law_error->data() : nullptr,
+        law_error ? static_cast<int>(law_error->size()) : 0,
+        pose_valid ? vector_data(*pose_valid, 1, "StopCheck: pose_valid") : nullptr);
     return py::make_tuple(r.code, r.error2, r.twist2, r.depth_max, r.deepest, r.visible_count);
   }
 
@@ -370,6 +375,7 @@ class StopCheck {
 PYBIND11_MODULE(_native, m) {
   m.doc() = "Compiled per-sample numerics of drake_vs (see drake_vs.kernels).";
   bind_dots(m);
+  bind_pose_laws(m);
   py::class_<PointProjector>(m, "PointProjector")
       .def(py::init<const Array&, const Array&, const Array&, const Array&, const Array&, double,
                     std::optional<Array>, std::optional<Array>>(),
@@ -397,7 +403,8 @@ PYBIND11_MODULE(_native, m) {
            py::arg("tolerance"), py::arg("max_depth"), py::arg("local_minimum_factor2"),
            py::arg("check_local_minimum"), py::arg("stop_on_loss"), py::arg("singular_condition"))
       .def("check", &StopCheck::check, py::arg("s"), py::arg("s_star"), py::arg("Z"), py::arg("visible"),
-           py::arg("twist"), py::arg("condition"), py::arg("max_depth") = py::none());
+           py::arg("twist"), py::arg("condition"), py::arg("max_depth") = py::none(),
+           py::arg("law_error") = py::none(), py::arg("pose_valid") = py::none());
   m.def("last_jacobi_sweeps", [] { return k::last_sweep_count(); },
         "Sweeps of the last one-sided Jacobi SVD in this thread (diagnostics).");
   m.def("interaction_matrix", &interaction_matrix, py::arg("s"), py::arg("Z"));

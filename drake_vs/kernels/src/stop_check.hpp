@@ -16,6 +16,7 @@ enum StopCode {
   kConverged = 4,     // ||s - s*|| (visible features) < tolerance
   kLocalMinimum = 5,  // |twist| < ratio * gain * ||e||
   kSingular = 6,      // condition >= singular_condition (or NaN)
+  kPoseInvalid = 7,   // the pose estimate is invalid (pose_valid < 0.5)
 };
 
 struct StopCheckParameters {
@@ -36,9 +37,13 @@ struct StopCheckResult {
   int visible_count;
 };
 
+// law_error (law_error_size values, or null): a law with its own error (pbvs, hybrid,
+// partitioned) converges on it, while it acts (a finite condition), instead of on ||s - s*||.
+// pose_valid (or null): the pose estimate's flag.
 inline StopCheckResult stop_check(int n, const double* s, const double* s_star, const double* Z,
                                   const double* visible_in, const double* twist, double condition,
-                                  const StopCheckParameters& p) {
+                                  const StopCheckParameters& p, const double* law_error = nullptr,
+                                  int law_error_size = 0, const double* pose_valid = nullptr) {
   StopCheckResult r{kContinue, 0.0, 0.0, 0.0, 0, 0};
   double error2_all = 0.0, error2_visible = 0.0, visible_sum = 0.0, visible_min = kInf;
   bool any_finite = false;
@@ -69,7 +74,16 @@ inline StopCheckResult stop_check(int n, const double* s, const double* s_star, 
     r.error2 = error2_visible;
   }
   if (depth_max > p.max_depth) { r.code = kRetreat; return r; }
-  if (r.error2 < p.tolerance * p.tolerance) { r.code = kConverged; return r; }
+  if (pose_valid != nullptr && *pose_valid < 0.5) { r.code = kPoseInvalid; return r; }
+  if (law_error != nullptr) {
+    double law_error2 = 0.0;
+    for (int k = 0; k < law_error_size; ++k) law_error2 += law_error[k] * law_error[k];
+    if (!std::isfinite(law_error2)) { r.code = kNonFinite; return r; }
+    if (std::isfinite(condition) && law_error2 < p.tolerance * p.tolerance) { r.code = kConverged; return r; }
+  } else if (r.error2 < p.tolerance * p.tolerance) {
+    r.code = kConverged;
+    return r;
+  }
   if (p.check_local_minimum && r.twist2 < p.local_minimum_factor2 * r.error2) { r.code = kLocalMinimum; return r; }
   if (!(condition < p.singular_condition)) { r.code = kSingular; return r; }
   return r;
