@@ -13,7 +13,7 @@ SRC = Path("drake_vs/kernels/src")
 
 native = Pybind11Extension(
     "drake_vs.kernels._native",
-    sources=[str(SRC / "module.cpp"), str(SRC / "dots_bindings.cpp"), str(SRC / "pose_laws_bindings.cpp")],
+    sources=[str(SRC / "module.cpp"), str(SRC / "dots_bindings.cpp"), str(SRC / "servo_laws_bindings.cpp")],
     depends=[str(p) for p in sorted(SRC.glob("*.hpp"))],
     include_dirs=[str(SRC)],
     cxx_std=17,

@@ -45,7 +45,8 @@ _module = _extension("_flapack", "lapack")
 _blas = _extension("_fblas", "blas")
 dgesdd = _module.dgesdd
 dgemv = _blas.dgemv
+ddot = _blas.ddot
 dposv = _module.dposv
 dsyevd = _module.dsyevd
 
-__all__ = ["dgemv", "dgesdd", "dposv", "dsyevd"]
+__all__ = ["ddot", "dgemv", "dgesdd", "dposv", "dsyevd"]

@@ -148,7 +148,7 @@ def test_scipy_lapack_is_registered():
 
     assert native.uses_scipy_lapack() == hasattr(_lapack.dgesdd, "_cpointer")
     with pytest.raises(TypeError):
-        native.use_scipy_lapack("dgesdd", "dgemv")  # not capsules
+        native.use_scipy_lapack("dgesdd", "dgemv", "ddot")  # not capsules
     assert native.uses_scipy_lapack() == hasattr(_lapack.dgesdd, "_cpointer")  # a refusal keeps them
 
 
@@ -555,11 +555,11 @@ def test_whole_runs_agree_with_the_python_path(name, changes):
     # The compiled stop check knows every law's rules (a law with its own error converges on it).
     assert compiled.loop.judge._stop_check is not None
     assert reference.loop.judge._stop_check is None
-    # The compiled laws run in the regulating controller, sampled or continuous: IBVS, and the
-    # closed forms of pbvs and hybrid (partitioned stays in Python).
+    # The compiled laws run in the regulating controller, sampled or continuous: IBVS, the
+    # closed forms of pbvs and hybrid, and the partitioned law.
     controller = compiled.loop.controller.system
     uses_law_kernel = getattr(controller, "_law_kernel", None) is not None
-    assert uses_law_kernel == (scenario.controller.law != "partitioned" and not controller.tracking)
+    assert uses_law_kernel == (not controller.tracking)
     assert getattr(reference.loop.controller.system, "_law_kernel", None) is None
     assert reference.loop.point_camera._projector is None
     got, expected = compiled.log.columns(), reference.log.columns()

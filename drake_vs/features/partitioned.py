@@ -131,13 +131,16 @@ def partitioned_twist(fs: PartitionedFeatures, m: Measurement, g: Goal, gain: fl
     depth_mode = DepthMode(depth_mode)
     L = estimated_interaction_matrix(s_p, Z, s_star_p, Z_star, depth_mode, constant_depth)
     # d log sigma / d v_z = (dA/dp . L[:, v_z]) / (2 A) for the same L_hat (mean: the mean of the two).
+    # The v_z columns are taken contiguous: a dot product on a strided column rounds differently
+    # in NumPy's BLAS, and the compiled law (src/partitioned_law.hpp) reproduces the contiguous one.
     if depth_mode is DepthMode.DESIRED:
-        L_sigma_vz = fs.polygon.log_sigma_rate(s_star_p, L[:, 2])
+        L_sigma_vz = fs.polygon.log_sigma_rate(s_star_p, L[:, 2].copy())
     elif depth_mode is DepthMode.MEAN:
-        L_sigma_vz = 0.5 * (fs.polygon.log_sigma_rate(s_p, interaction_matrix_from_features(s_p, Z)[:, 2])
-                            + fs.polygon.log_sigma_rate(s_star_p, interaction_matrix_from_features(s_star_p, Z_star)[:, 2]))
+        L_sigma_vz = 0.5 * (fs.polygon.log_sigma_rate(s_p, interaction_matrix_from_features(s_p, Z)[:, 2].copy())
+                            + fs.polygon.log_sigma_rate(s_star_p,
+                                                        interaction_matrix_from_features(s_star_p, Z_star)[:, 2].copy()))
     else:
-        L_sigma_vz = (grad @ L[:, 2]) / (2.0 * signed_area)
+        L_sigma_vz = (grad @ L[:, 2].copy()) / (2.0 * signed_area)
     if not _value(L_sigma_vz) > 0:
         raise FeatureUnavailable(f"partitioned: the polygon's area does not grow as the camera approaches "
                                  f"(d log sigma / d v_z = {_value(L_sigma_vz):.3g})")

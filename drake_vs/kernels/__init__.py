@@ -21,7 +21,7 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
 ``PointProjector(p_OP, pixel_jacobian, principal_point, uv_centre, uv_inverse_half_size, min_depth, calibration_A=None, calibration_b=None)``
     ``.project(pose_WC, pose_WO) -> (features (2N,), depths (N,), visible (N,))``: PointCamera's
     cache value.  Build it with :func:`point_projector`.
-``use_scipy_lapack(dgesdd_capsule, dgemv_capsule)``, ``uses_scipy_lapack()``
+``use_scipy_lapack(dgesdd_capsule, dgemv_capsule, ddot_capsule)``, ``uses_scipy_lapack()``
     the pseudo-inverse's LAPACK: registered at import with SciPy's own routines (f2py
     ``_cpointer`` capsules), so the compiled law reproduces the Python law bit for bit; without
     them a one-sided Jacobi SVD (equal to about 1e-15).
@@ -60,6 +60,11 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
     feature_valid, pose_CO, pose_valid, desired_pose_CO) -> (twist, condition, reason)``
     (reason codes in :data:`POSE_LAW_REASONS`), ``.update(..., twist_out) -> condition`` in
     place, ``.error_into(..., out)`` the law's error e (6).
+``PartitionedLaw(num_points, gain, gain_wz, gain_vz, depth_mode, constant_depth, pseudo_inverse, damping, max_linear_speed, max_angular_speed)``
+    the partitioned law (src/partitioned_law.hpp; build it with :func:`partitioned_law`):
+    ``law(s, Z, s_star, Z_star, feature_valid) -> (twist, condition, reason)`` (codes in
+    :data:`PARTITIONED_LAW_REASONS`), ``.update(..., twist_out) -> condition``,
+    ``.error_into(..., out)`` the law's error (2N + 2, lost points' rows 0).
 ``relative_pose_vector(pose_WC, pose_WO) -> pose_CO``, ``relative_pose_vector_into(pose_WC, pose_WO, out)``
     RelativePose's X_CO = X_WC^-1 X_WO (unit quaternion, qw >= 0).
 ``DotTracker(...)``, ``dot_tracker_supported()``: the windowed dot tracking of drake_vs.dots (src/dots.hpp).
@@ -114,12 +119,13 @@ def _load():
 
 
 def _use_scipy_lapack(module) -> None:
-    """Give the extension SciPy's own dgesdd and dgemv, so its pseudo-inverse is the Python
-    path's bit for bit (see src/lapack.hpp); without them it keeps its Jacobi SVD."""
+    """Give the extension SciPy's own dgesdd, dgemv and ddot, so its laws are the Python path's
+    bit for bit (see src/lapack.hpp); without them it keeps its Jacobi SVD (and the laws that
+    need NumPy's BLAS products stay in Python)."""
     from drake_vs import _lapack
 
     try:
-        module.use_scipy_lapack(_lapack.dgesdd._cpointer, _lapack.dgemv._cpointer)
+        module.use_scipy_lapack(_lapack.dgesdd._cpointer, _lapack.dgemv._cpointer, _lapack.ddot._cpointer)
     except (AttributeError, ValueError):  # another SciPy layout: the Jacobi SVD (~1e-15 apart)
         pass
 
@@ -227,5 +233,32 @@ def pose_law(num_points: int, parameters, target_points=None):
                           int(index))
 
 
-__all__ = ["ENV_VAR", "POSE_LAW_REASONS", "STOP_CODES", "KernelsUnavailableWarning", "active", "ibvs_law", "native",
-           "point_projector", "pose_law", "python_only"]
+#: PartitionedLaw reason codes, each with the words of the Python law's message.
+PARTITIONED_LAW_REASONS = {
+    0: None,
+    1: "usable points",
+    2: "collinear",
+    3: "collapsed or flipped",
+    4: "does not grow",
+}
+
+
+def partitioned_law(num_points: int, parameters):
+    """A ``PartitionedLaw`` for a ServoController's parameters, or None when they have no compiled
+    form (the generic ``form: pseudo_inverse``, or no SciPy LAPACK/BLAS to reproduce NumPy's)."""
+    module = active()
+    if module is None:
+        raise RuntimeError("drake_vs.kernels: the compiled kernels are not active")
+    from drake_vs.features.laws import Form, Law
+
+    p = parameters
+    if p.law is not Law.PARTITIONED or p.form is not Form.CLOSED or not module.uses_scipy_lapack():
+        return None
+    return module.PartitionedLaw(int(num_points), float(p.gain), float(p.gain_wz or p.gain), float(p.gain_vz or p.gain),
+                                 _DEPTH_MODES[p.depth_mode.value], float(p.constant_depth or 0.0),
+                                 _PSEUDO_INVERSES[p.pseudo_inverse.value], float(p.damping),
+                                 float(p.max_linear_speed or 0.0), float(p.max_angular_speed or 0.0))
+
+
+__all__ = ["ENV_VAR", "PARTITIONED_LAW_REASONS", "POSE_LAW_REASONS", "STOP_CODES", "KernelsUnavailableWarning", "active", "ibvs_law", "native",
+           "partitioned_law", "point_projector", "pose_law", "python_only"]

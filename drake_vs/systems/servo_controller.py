@@ -98,12 +98,18 @@ def ServoController_(T):
             self._fixed_set = (feature_set_for(parameters, None, None, self.target_points)
                                if parameters.law in (Law.PBVS, Law.HYBRID) else None)
             self._declare_inputs(n)
-            # The compiled law (float, the closed forms of pbvs and hybrid: see kernels.pose_law):
-            # one call per sample on views of the inputs, computing the Python law's bits.  The
-            # Python law stays the reference, AutoDiffXd's path and the writer of stop reasons.
+            # The compiled law (float, not tracking: ibvs, the closed forms of pbvs and hybrid, the
+            # partitioned law; see kernels.pose_law, partitioned_law): one call per sample on
+            # views of the inputs, computing the Python law's bits.  The Python law stays the
+            # reference, AutoDiffXd's path, the generic forms' and the writer of stop reasons.
             self._law_kernel = None
-            if T is float and not self.tracking and parameters.uses_pose and kernels.active() is not None:
-                self._law_kernel = kernels.pose_law(n, parameters, self.target_points)
+            if T is float and not self.tracking and kernels.active() is not None:
+                if parameters.law is Law.IBVS:  # IbvsController's compiled law (the same bits)
+                    self._law_kernel = kernels.ibvs_law(n, parameters)
+                elif parameters.uses_pose:
+                    self._law_kernel = kernels.pose_law(n, parameters, self.target_points)
+                else:
+                    self._law_kernel = kernels.partitioned_law(n, parameters)
             # The (Measurement, Goal) of the inputs, computed once per change of the inputs: the
             # law (update or cache) and the feature_error output both read it.
             inputs = {self.input_port_ticket(port.get_index()) for port in self._used_inputs}
@@ -117,7 +123,7 @@ def ServoController_(T):
                     "feature_error", error_size(n, parameters.law), self._calc_error, {self._measurement_cache.ticket()})
             else:
                 self.feature_error_output = self.DeclareVectorOutputPort(
-                    "feature_error", 6, self._calc_error_kernel, inputs)
+                    "feature_error", error_size(n, parameters.law), self._calc_error_kernel, inputs)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.num_points, other.parameters, other.target_points, other.tracking,
@@ -226,11 +232,19 @@ def ServoController_(T):
             discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
             discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
 
-        # -- the compiled law (pbvs, hybrid)
+        # -- the compiled law (ibvs, pbvs, hybrid, partitioned)
         def _kernel_inputs(self, context):
             """The compiled law's inputs as views of their values (``EvalBasicVector``: no copy;
-            the kernel only reads them); the optional validity flags None when unconnected."""
+            the kernel only reads them); the optional validity flags None when unconnected.
+            IbvsLaw's and PartitionedLaw's ``(s, Z, s*, Z*, feature_valid)``, PoseLaw's ``(s,
+            s*, feature_valid, pose_CO, pose_valid, X_C*O)``."""
             valid, pose_valid = self.feature_valid_input, self.pose_valid_input
+            if pose_valid is None:  # ibvs and partitioned
+                return (self.features_input.EvalBasicVector(context).get_value(),
+                        self.depths_input.EvalBasicVector(context).get_value(),
+                        self.desired_features_input.EvalBasicVector(context).get_value(),
+                        self.desired_depths_input.EvalBasicVector(context).get_value(),
+                        valid.EvalBasicVector(context).get_value() if valid.HasValue(context) else None)
             return (self.features_input.EvalBasicVector(context).get_value(),
                     self.desired_features_input.EvalBasicVector(context).get_value(),
                     valid.EvalBasicVector(context).get_value() if valid.HasValue(context) else None,
@@ -250,7 +264,11 @@ def ServoController_(T):
             discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
 
         def _calc_error_kernel(self, context, output):
-            self._law_kernel.error_into(*self._kernel_inputs(context), output.get_mutable_value())
+            if self.parameters.law is Law.IBVS:  # s - s* with lost points' rows zeroed
+                s, Z, s_star, _, valid = self._kernel_inputs(context)
+                output.SetFromVector(self._law_kernel.feature_error(s, s_star, Z, valid))
+            else:
+                self._law_kernel.error_into(*self._kernel_inputs(context), output.get_mutable_value())
 
         def _calc_error(self, context, output):
             output.SetFromVector(self.error_on(*self._measurement_cache.Eval(context)))

@@ -31,10 +31,13 @@ using DgemvFunction = void (*)(const char* trans, const int* m, const int* n, co
                                const int* lda, const double* x, const int* incx, const double* beta, double* y,
                                const int* incy, std::size_t trans_length);
 
+using DdotFunction = double (*)(const int* n, const double* x, const int* incx, const double* y, const int* incy);
+
 struct ScipyLapack {
   DgesddFunction dgesdd = nullptr;
   DgemvFunction dgemv = nullptr;
-  bool ready() const { return dgesdd != nullptr && dgemv != nullptr; }
+  DdotFunction ddot = nullptr;
+  bool ready() const { return dgesdd != nullptr && dgemv != nullptr && ddot != nullptr; }
 };
 
 inline ScipyLapack& scipy_lapack() {
@@ -53,6 +56,13 @@ inline void transposed_product(const double* A, int rows, int cols, const double
   const double one = 1.0, zero = 0.0;
   const int inc = 1;
   scipy_lapack().dgemv(&trans, &rows, &cols, &one, A, &rows, x, &inc, &zero, y, &inc, 1);
+}
+
+// x . y of two contiguous arrays of n through SciPy's ddot (NumPy's `x @ y` on 1-D arrays, bit for
+// bit: a strided operand would not be, so the Python path makes its columns contiguous first).
+inline double blas_dot(const double* x, const double* y, int n) {
+  const int inc = 1;
+  return scipy_lapack().ddot(&n, x, &inc, y, &inc);
 }
 
 // SciPy's dgesdd as its f2py wrapper calls it (the workspace size can select LAPACK's code path,

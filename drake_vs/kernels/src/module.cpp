@@ -21,7 +21,7 @@ namespace py = pybind11;
 namespace k = drake_vs_kernels;
 
 void bind_dots(py::module_& m);  // dots_bindings.cpp
-void bind_pose_laws(py::module_& m);  // pose_laws_bindings.cpp
+void bind_servo_laws(py::module_& m);  // servo_laws_bindings.cpp
 
 namespace {
 
@@ -242,12 +242,13 @@ py::tuple pseudo_inverse_apply(const Array& L, const Array& e, bool damped, doub
   return py::make_tuple(x, r.condition);
 }
 
-// Register SciPy's dgesdd and dgemv (the `_cpointer` capsules of scipy.linalg._flapack.dgesdd
-// and scipy.linalg._fblas.dgemv) so the pseudo-inverse runs the Python path's own routines.
-void use_scipy_lapack(const py::capsule& dgesdd, const py::capsule& dgemv) {
+// Register SciPy's dgesdd, dgemv and ddot (the `_cpointer` capsules of scipy.linalg._flapack.dgesdd
+// and scipy.linalg._fblas.dgemv, .ddot) so the laws run the Python path's own routines.
+void use_scipy_lapack(const py::capsule& dgesdd, const py::capsule& dgemv, const py::capsule& ddot) {
   auto& routines = k::scipy_lapack();
   routines.dgesdd = reinterpret_cast<k::DgesddFunction>(PyCapsule_GetPointer(dgesdd.ptr(), PyCapsule_GetName(dgesdd.ptr())));
   routines.dgemv = reinterpret_cast<k::DgemvFunction>(PyCapsule_GetPointer(dgemv.ptr(), PyCapsule_GetName(dgemv.ptr())));
+  routines.ddot = reinterpret_cast<k::DdotFunction>(PyCapsule_GetPointer(ddot.ptr(), PyCapsule_GetName(ddot.ptr())));
   if (!routines.ready()) {
     PyErr_Clear();  // PyCapsule_GetPointer's error: replaced by the message below
     routines = k::ScipyLapack{};
@@ -375,7 +376,7 @@ class StopCheck {
 PYBIND11_MODULE(_native, m) {
   m.doc() = "Compiled per-sample numerics of drake_vs (see drake_vs.kernels).";
   bind_dots(m);
-  bind_pose_laws(m);
+  bind_servo_laws(m);
   py::class_<PointProjector>(m, "PointProjector")
       .def(py::init<const Array&, const Array&, const Array&, const Array&, const Array&, double,
                     std::optional<Array>, std::optional<Array>>(),
@@ -408,8 +409,8 @@ PYBIND11_MODULE(_native, m) {
   m.def("last_jacobi_sweeps", [] { return k::last_sweep_count(); },
         "Sweeps of the last one-sided Jacobi SVD in this thread (diagnostics).");
   m.def("interaction_matrix", &interaction_matrix, py::arg("s"), py::arg("Z"));
-  m.def("use_scipy_lapack", &use_scipy_lapack, py::arg("dgesdd"), py::arg("dgemv"),
-        "Run the pseudo-inverse through SciPy's dgesdd and dgemv (f2py `_cpointer` capsules).");
+  m.def("use_scipy_lapack", &use_scipy_lapack, py::arg("dgesdd"), py::arg("dgemv"), py::arg("ddot"),
+        "Run the laws' LAPACK and BLAS through SciPy's dgesdd, dgemv and ddot (f2py `_cpointer` capsules).");
   m.def("uses_scipy_lapack", [] { return k::scipy_lapack().ready(); },
         "Whether the pseudo-inverse runs through SciPy's LAPACK (else the Jacobi SVD).");
   m.def("pseudo_inverse_apply", &pseudo_inverse_apply, py::arg("L"), py::arg("e"), py::arg("damped"),

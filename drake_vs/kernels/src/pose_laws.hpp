@@ -9,7 +9,7 @@
 // rotation.py, exact_hold.py), and the products NumPy hands to BLAS (a 3 x 3 matrix times a
 // vector, and its transpose) go to SciPy's dgemv when it is registered (lapack.hpp), which gives
 // NumPy's bits on these shapes.  So the compiled law's twist is the Python law's bit for bit
-// (tests/test_pose_law_kernel.py); without SciPy's BLAS it is within a few ulps.
+// (tests/test_servo_law_kernels.py); without SciPy's BLAS it is within a few ulps.
 #pragma once
 
 #include <cmath>

@@ -1,9 +1,10 @@
-"""The compiled pose-based laws (kernels PoseLaw) and relative pose against the Python ones.
+"""The compiled servo laws (kernels PoseLaw, PartitionedLaw) and relative pose against the Python ones.
 
 The reference is ``drake_vs.features.servo_law`` (the twist, the condition, the reason) and the
 feature set's ``error``, on random poses of random targets, for every compiled configuration:
 pbvs with both translations (depth modes current and desired), hybrid in every depth mode and
-reference point, the continuous and the exact-hold forms, saturated and not.  The twists and
+reference point, the continuous and the exact-hold forms, saturated and not; the partitioned law
+in every depth mode and pseudo-inverse, with lost points and degenerate images.  The twists and
 errors must be the Python ones bit for bit when SciPy's BLAS is registered (the products NumPy
 hands to BLAS go to the same dgemv), else within 1e-12.
 """
@@ -143,3 +144,57 @@ def test_bad_shapes_are_named():
         law(np.zeros(2 * N), np.zeros(2 * N), None, pose[:6], None, pose)
     with pytest.raises(ValueError, match="twist_out: must be a writable"):
         law.update(np.zeros(2 * N), np.zeros(2 * N), None, pose, None, pose, np.zeros(5))
+
+
+PARTITIONED_CONFIGURATIONS = [
+    dict(),
+    dict(depth_mode="desired"),
+    dict(depth_mode="mean"),
+    dict(depth_mode="constant", constant_depth=0.9),
+    dict(pseudo_inverse="damped", damping=0.05),
+    dict(gain_wz=0.3, gain_vz=1.4, max_linear_speed=0.05, max_angular_speed=0.3),
+]
+
+
+@pytest.mark.parametrize("configuration", PARTITIONED_CONFIGURATIONS,
+                         ids=lambda c: ",".join(f"{k}={v}" for k, v in c.items()) or "default")
+def test_partitioned_law_matches_the_python_law(configuration):
+    from drake_vs.systems.servo_controller import ServoController
+
+    rng = np.random.default_rng(sum(map(ord, str(configuration))))
+    parameters = ServoParameters(law="partitioned", gain=0.6, **configuration)
+    law = kernels.partitioned_law(N, parameters)
+    assert law is not None
+    with kernels.python_only():
+        python_controller = ServoController(N, parameters)
+    reasons = set()
+    for trial, (points, s, Z, s_star, Z_star, valid, *_) in enumerate(_cases(rng, 200)):
+        if trial % 25 == 3:  # a desired image with collinear points
+            s_star[1::2] = 0.3 * s_star[0::2] + 0.01
+        if trial % 25 == 7:  # the current polygon flipped (mirror image)
+            s[0::2] = -s[0::2]
+        if trial % 19 == 5:
+            Z[rng.integers(N)] = np.nan  # a missing depth drops the point
+        m = Measurement(s, Z, None if valid is None else valid > 0.5)
+        g = Goal(s_star, Z_star)
+        twist, condition, reason = servo_law(parameters, m, g)
+        k_twist, k_condition, k_reason = law(s, Z, s_star, Z_star, valid)
+        _assert_equal(k_twist, twist, f"twist, trial {trial}")
+        np.testing.assert_allclose(k_condition, condition, rtol=1e-12)
+        assert (reason is None) == (k_reason == 0), (reason, k_reason)
+        if reason is not None:
+            assert kernels.PARTITIONED_LAW_REASONS[k_reason] in reason, (reason, k_reason)
+        reasons.add(k_reason)
+        out = np.full(2 * N + 2, np.nan)
+        assert law.update(s, Z, s_star, Z_star, valid, out[:6].copy()) == k_condition
+        law.error_into(s, Z, s_star, Z_star, valid, out)
+        _assert_equal(out, python_controller.error_on(m, g), f"error, trial {trial}")
+    assert {0, 1, 2, 3} <= reasons  # acting, too few points, collinear goal, flipped polygon
+
+
+def test_partitioned_law_refuses_a_non_finite_matrix():
+    law = kernels.partitioned_law(4, ServoParameters(law="partitioned"))
+    s = np.array([-0.1, -0.1, 0.1, -0.1, 0.1, 0.1, -0.1, 0.1])
+    Z = np.array([1.0, 1.0, 0.0, 1.0])  # a depth of 0: an infinite interaction entry
+    with pytest.raises(np.linalg.LinAlgError, match="NaN or infinite"):
+        law(s * 1.1, Z, s, np.ones(4), None)

@@ -1,6 +1,7 @@
-// Python bindings of the pose-based laws and the relative pose (pose_laws.hpp):
-// drake_vs.kernels._native.PoseLaw, relative_pose_vector, relative_pose_vector_into.
-// Shapes are checked here; the numerics are in pose_laws.hpp.  See drake_vs/kernels/__init__.py.
+// Python bindings of the pose-based and partitioned laws and the relative pose (pose_laws.hpp,
+// partitioned_law.hpp): drake_vs.kernels._native.PoseLaw, PartitionedLaw, relative_pose_vector,
+// relative_pose_vector_into.  Shapes are checked here; the numerics are in the headers.  See
+// drake_vs/kernels/__init__.py.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -8,6 +9,7 @@
 #include <optional>
 #include <string>
 
+#include "partitioned_law.hpp"
 #include "pose_laws.hpp"
 #include "py_arrays.hpp"
 
@@ -102,9 +104,82 @@ class PoseLaw {
   k::PoseLawParameters p_;
 };
 
+// numpy.linalg.LinAlgError (what the Python path's LAPACK call raises).
+[[noreturn]] void raise_lin_alg_error(const std::string& message) {
+  py::object error = py::module_::import("numpy.linalg").attr("LinAlgError");
+  PyErr_SetString(error.ptr(), message.c_str());
+  throw py::error_already_set();
+}
+
+class PartitionedLaw {
+ public:
+  PartitionedLaw(int num_points, double gain, double gain_wz, double gain_vz, int depth_mode, double constant_depth,
+                 int pseudo_inverse, double damping, double max_linear_speed, double max_angular_speed)
+      : n_(num_points) {
+    if (num_points < k::kMinFeatures) throw py::value_error("PartitionedLaw: needs at least 3 points");
+    if (depth_mode < 0 || depth_mode > 3) throw py::value_error("PartitionedLaw: depth_mode must be 0..3");
+    if (pseudo_inverse < 0 || pseudo_inverse > 1)
+      throw py::value_error("PartitionedLaw: pseudo_inverse must be 0 or 1");
+    if (!k::scipy_lapack().ready())
+      throw py::value_error("PartitionedLaw: needs SciPy's LAPACK and BLAS (use_scipy_lapack)");
+    p_ = {gain, gain_wz, gain_vz, static_cast<k::DepthMode>(depth_mode), constant_depth,
+          static_cast<k::PseudoInverseKind>(pseudo_inverse), damping, max_linear_speed, max_angular_speed};
+  }
+
+  // (twist (6,), condition, reason code)
+  py::tuple call(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star,
+                 std::optional<Array> feature_valid) const {
+    auto twist = new_vector(6);
+    double condition;
+    const int reason = law_into(s, Z, s_star, Z_star, feature_valid, twist.mutable_data(), &condition);
+    return py::make_tuple(twist, condition, reason);
+  }
+
+  double update(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star,
+                std::optional<Array> feature_valid, py::array_t<double> twist_out) const {
+    double condition;
+    law_into(s, Z, s_star, Z_star, feature_valid, writable_data(twist_out, 6, "PartitionedLaw.update: twist_out"),
+             &condition);
+    return condition;
+  }
+
+  void error_into(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star,
+                  std::optional<Array> feature_valid, py::array_t<double> out) const {
+    k::partitioned_error(n_, vector_data(s, 2 * n_, "PartitionedLaw: s"), vector_data(Z, n_, "PartitionedLaw: Z"),
+                         vector_data(s_star, 2 * n_, "PartitionedLaw: s_star"),
+                         vector_data(Z_star, n_, "PartitionedLaw: Z_star"), valid_data(feature_valid),
+                         writable_data(out, 2 * n_ + 2, "PartitionedLaw.error_into: out"));
+  }
+
+  int num_points() const { return n_; }
+
+ private:
+  const double* valid_data(const std::optional<Array>& feature_valid) const {
+    return feature_valid ? vector_data(*feature_valid, n_, "PartitionedLaw: feature_valid") : nullptr;
+  }
+
+  int law_into(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star,
+               const std::optional<Array>& feature_valid, double* twist, double* condition) const {
+    try {
+      return k::partitioned_law(n_, vector_data(s, 2 * n_, "PartitionedLaw: s"),
+                                vector_data(Z, n_, "PartitionedLaw: Z"),
+                                vector_data(s_star, 2 * n_, "PartitionedLaw: s_star"),
+                                vector_data(Z_star, n_, "PartitionedLaw: Z_star"), valid_data(feature_valid), p_,
+                                twist, condition);
+    } catch (const k::NonFiniteMatrixError&) {
+      raise_lin_alg_error("PartitionedLaw: the interaction matrix has a NaN or infinite entry");
+    } catch (const k::SvdNotConvergedError& error) {
+      raise_lin_alg_error(std::string("SVD of the interaction matrix did not converge (LAPACK ") + error.what() + ")");
+    }
+  }
+
+  int n_;
+  k::PartitionedLawParameters p_;
+};
+
 }  // namespace
 
-void bind_pose_laws(py::module_& m) {
+void bind_servo_laws(py::module_& m) {
   py::class_<PoseLaw>(m, "PoseLaw")
       .def(py::init<int, int, double, int, double, double, double, bool, double, const Array&, int>(),
            py::arg("num_points"), py::arg("kind"), py::arg("gain"), py::arg("depth_mode"), py::arg("constant_depth"),
@@ -118,6 +193,17 @@ void bind_pose_laws(py::module_& m) {
            py::arg("feature_valid"), py::arg("pose_CO"), py::arg("pose_valid"), py::arg("desired_pose_CO"),
            py::arg("out"))
       .def_property_readonly("num_points", &PoseLaw::num_points);
+  py::class_<PartitionedLaw>(m, "PartitionedLaw")
+      .def(py::init<int, double, double, double, int, double, int, double, double, double>(), py::arg("num_points"),
+           py::arg("gain"), py::arg("gain_wz"), py::arg("gain_vz"), py::arg("depth_mode"), py::arg("constant_depth"),
+           py::arg("pseudo_inverse"), py::arg("damping"), py::arg("max_linear_speed"), py::arg("max_angular_speed"))
+      .def("__call__", &PartitionedLaw::call, py::arg("s"), py::arg("Z"), py::arg("s_star"), py::arg("Z_star"),
+           py::arg("feature_valid"))
+      .def("update", &PartitionedLaw::update, py::arg("s"), py::arg("Z"), py::arg("s_star"), py::arg("Z_star"),
+           py::arg("feature_valid"), py::arg("twist_out"))
+      .def("error_into", &PartitionedLaw::error_into, py::arg("s"), py::arg("Z"), py::arg("s_star"),
+           py::arg("Z_star"), py::arg("feature_valid"), py::arg("out"))
+      .def_property_readonly("num_points", &PartitionedLaw::num_points);
   m.def(
       "relative_pose_vector",
       [](const Array& pose_WC, const Array& pose_WO) {
