@@ -41,7 +41,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
                    help=f"scenario file or shipped name (default: {DEFAULT_SCENARIO})")
     p.add_argument("--out", type=Path, default=None, help="results folder (default: results/<scenario name>)")
-    p.add_argument("--no-plot", action="store_true", help="skip plot.png")
+    p.add_argument("--no-plot", action="store_true",
+                   help="skip the drawings (plot.png, joints.png, camera frames and the replay page replay.html): "
+                        "log.csv, summary.json and index.html only")
     p.add_argument("--wall-time-limit", type=_positive_seconds, default=None, metavar="SECONDS",
                    help="stop the run (verdict interrupted, results written) after this much wall time")
     # --- views (drake_vs.views): live Meshcat, real-time pacing, progress bar ---
@@ -162,7 +164,7 @@ def _simulate(args) -> int:
         print(f"meshcat    {views.url}  (live while the run goes; replay.html keeps it)", flush=True)
     result = simulate(scenario, wall_time_limit=args.wall_time_limit, **views.hooks())
     views.close()
-    written = write_results(result, out, plot=not args.no_plot)
+    written = write_results(result, out, plot=not args.no_plot, replay=not args.no_plot)
     print(format_summary(result))
     if scenario.demonstrations is not None and tracks(scenario) == "none":
         print(f"note       this scenario plans (drake-vs plan {args.scenario}) but planning.track is none: this run is "

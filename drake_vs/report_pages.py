@@ -29,18 +29,23 @@ def write_run_page(result, out: Path, written=()) -> Path:
     figures and files are those in ``out`` (``written`` lists them in order, optionally)."""
     out = Path(out)
     s = result.summary
+    # With ``written``, only this run's files are shown (not a previous run's left in the folder).
+    this_run = {Path(p).resolve() for p in written} if written else None
+
+    def shown(path: Path) -> bool:
+        return path.exists() and (this_run is None or path.resolve() in this_run)
+
     page = Page(f"{s.scenario}: {s.verdict}", subtitle=s.reason)
     _summary_section(page.section("Summary"), result)
-    replay = out / "replay.html"
-    if replay.exists():
+    if shown(out / "replay.html"):
         page.section("Replay").link("replay.html", "replay.html",
                                     "the run in 3-D (Meshcat): robot, target, camera frustum, rays and path; offline")
-    figures = [(out / name, caption) for name, caption in RUN_FIGURES if (out / name).exists()]
+    figures = [(out / name, caption) for name, caption in RUN_FIGURES if shown(out / name)]
     if figures:
         section = page.section("Plots")
         for path, caption in figures:
             section.figure(path, f"{path.name}: {caption}")
-    frames = sorted(out.glob("frame_*.png"), key=_frame_order)
+    frames = sorted((f for f in out.glob("frame_*.png") if shown(f)), key=_frame_order)
     if frames:
         section = page.section("Camera frames", "what the camera saw: o detected dots, + desired features")
         for path in frames:

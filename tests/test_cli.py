@@ -37,6 +37,19 @@ def test_simulate_writes_log_summary_and_plot(tmp_path, capsys):
     assert_png_drawn(tmp_path / "plot.png")
 
 
+def test_no_plot_writes_the_data_and_the_page_only(tmp_path):
+    """``--no-plot`` skips every drawing (the figures and the replay page); a drawing a previous
+    run left in the folder is not shown on the new index.html."""
+    assert main(["simulate", "tutorial4pts", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "plot.png").is_file() and (tmp_path / "replay.html").is_file()
+    assert 'href="replay.html"' in (tmp_path / "index.html").read_text()
+    (tmp_path / "index.html").unlink()
+    assert main(["simulate", "tutorial4pts", "--out", str(tmp_path), "--no-plot", "--quiet"]) == 0
+    html = (tmp_path / "index.html").read_text()
+    assert 'href="replay.html"' not in html and "data:image/png;base64," not in html
+    assert json.loads((tmp_path / "summary.json").read_text())["verdict"] == "converged"
+
+
 def test_bad_scenario_exits_with_a_message(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\ncontroler: {gain: 1}\n")
