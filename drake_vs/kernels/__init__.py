@@ -205,8 +205,8 @@ def pose_law(num_points: int, parameters, target_points=None):
     """A ``PoseLaw`` for a ServoController's parameters (``drake_vs.features.ServoParameters``),
     or None when that configuration has no compiled form: only the closed forms with the plain
     pseudo-inverse are compiled (pbvs in depth modes current and desired, hybrid in every mode,
-    the continuous or exact-hold discretization); the generic ``-lambda L_hat^+ e`` forms and
-    the partitioned law stay in Python.  ``target_points`` (N x 3, m, in O) give the hybrid
+    the continuous or exact-hold discretization); the generic ``-lambda L_hat^+ e`` forms stay
+    in Python (the partitioned law is :func:`partitioned_law`).  ``target_points`` (N x 3, m, in O) give the hybrid
     law's reference point."""
     module = active()
     if module is None:

@@ -58,6 +58,40 @@ inline void transposed_product(const double* A, int rows, int cols, const double
   scipy_lapack().dgemv(&trans, &rows, &cols, &one, A, &rows, x, &inc, &zero, y, &inc, 1);
 }
 
+// y = A x (NumPy's `A @ x`) and y = x^T A (`x @ A`) for a row-major rows x cols A: NumPy hands
+// both to cblas_dgemv in row-major order, which is Fortran's dgemv on A's memory as the
+// column-major A^T ('T' for A x, 'N' for x^T A); SciPy's dgemv gives NumPy's bits on these.
+// Without SciPy's BLAS, plain loops (within a few ulps).
+inline void row_major_times(const double* A, int rows, int cols, const double* x, double* y) {
+  if (scipy_lapack().ready()) {
+    const char trans = 'T';
+    const double one = 1.0, zero = 0.0;
+    const int inc = 1;
+    scipy_lapack().dgemv(&trans, &cols, &rows, &one, A, &cols, x, &inc, &zero, y, &inc, 1);
+    return;
+  }
+  for (int i = 0; i < rows; ++i) {
+    double sum = 0.0;
+    for (int j = 0; j < cols; ++j) sum += A[i * cols + j] * x[j];
+    y[i] = sum;
+  }
+}
+
+inline void times_row_major(const double* x, const double* A, int rows, int cols, double* y) {
+  if (scipy_lapack().ready()) {
+    const char trans = 'N';
+    const double one = 1.0, zero = 0.0;
+    const int inc = 1;
+    scipy_lapack().dgemv(&trans, &cols, &rows, &one, A, &cols, x, &inc, &zero, y, &inc, 1);
+    return;
+  }
+  for (int j = 0; j < cols; ++j) {
+    double sum = 0.0;
+    for (int i = 0; i < rows; ++i) sum += x[i] * A[i * cols + j];
+    y[j] = sum;
+  }
+}
+
 // x . y of two contiguous arrays of n through SciPy's ddot (NumPy's `x @ y` on 1-D arrays, bit for
 // bit: a strided operand would not be, so the Python path makes its columns contiguous first).
 inline double blas_dot(const double* x, const double* y, int n) {

@@ -38,14 +38,6 @@ struct PartitionedLawParameters {
   double max_angular_speed;  // <= 0: no bound
 };
 
-// y = A x for a row-major rows x cols A (NumPy's `A @ x`: cblas row-major, SciPy's dgemv 'T').
-inline void row_major_times(const double* A, int rows, int cols, const double* x, double* y) {
-  const char trans = 'T';
-  const double one = 1.0, zero = 0.0;
-  const int inc = 1;
-  scipy_lapack().dgemv(&trans, &cols, &rows, &one, A, &cols, x, &inc, &zero, y, &inc, 1);
-}
-
 // The structure of a desired image of k points (xy interleaved): drake_vs.features.partitioned.
 // desired_structure.  M = [G; D] ((2k + 2) x 2k, row-major) gives dA/dp = G p and the segment D p.
 struct PartitionedStructure {

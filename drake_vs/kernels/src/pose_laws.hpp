@@ -44,29 +44,9 @@ struct PoseLawParameters {
 
 // ---- scalar helpers (drake_vs.features.rotation) -------------------------------------------
 
-// y = R x (numpy `R @ x`) and y = x^T R (numpy `x @ R`) for a row-major 3 x 3 R, through SciPy's
-// dgemv (NumPy's bits) when registered.
-inline void mat3_times(const double* R, const double* x, double* y) {
-  if (scipy_lapack().ready()) {
-    const char trans = 'T';  // row-major R is the column-major R^T
-    const int three = 3, inc = 1;
-    const double one = 1.0, zero = 0.0;
-    scipy_lapack().dgemv(&trans, &three, &three, &one, R, &three, x, &inc, &zero, y, &inc, 1);
-    return;
-  }
-  for (int i = 0; i < 3; ++i) y[i] = R[3 * i] * x[0] + R[3 * i + 1] * x[1] + R[3 * i + 2] * x[2];
-}
-
-inline void times_mat3(const double* x, const double* R, double* y) {
-  if (scipy_lapack().ready()) {
-    const char trans = 'N';
-    const int three = 3, inc = 1;
-    const double one = 1.0, zero = 0.0;
-    scipy_lapack().dgemv(&trans, &three, &three, &one, R, &three, x, &inc, &zero, y, &inc, 1);
-    return;
-  }
-  for (int i = 0; i < 3; ++i) y[i] = x[0] * R[i] + x[1] * R[3 + i] + x[2] * R[6 + i];
-}
+// y = R x (numpy `R @ x`) and y = x^T R (numpy `x @ R`) for a row-major 3 x 3 R.
+inline void mat3_times(const double* R, const double* x, double* y) { row_major_times(R, 3, 3, x, y); }
+inline void times_mat3(const double* x, const double* R, double* y) { times_row_major(x, R, 3, 3, y); }
 
 inline void quaternion_product(const double* a, const double* b, double* q) {
   const double w1 = a[0], x1 = a[1], y1 = a[2], z1 = a[3];

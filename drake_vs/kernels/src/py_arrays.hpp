@@ -31,7 +31,24 @@ inline double* writable_data(py::array_t<double>& out, py::ssize_t size, const c
   return out.mutable_data();
 }
 
+inline const double* matrix_data(const Array& a, py::ssize_t rows, py::ssize_t cols, const char* name) {
+  if (a.ndim() != 2 || a.shape(0) != rows || a.shape(1) != cols) {
+    std::string shape;
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
+    throw py::value_error(std::string(name) + ": expected shape (" + std::to_string(rows) + ", " +
+                          std::to_string(cols) + "), got (" + shape + ")");
+  }
+  return a.data();
+}
+
 inline py::array_t<double> new_vector(py::ssize_t n) { return py::array_t<double>(n); }
+
+// numpy.linalg.LinAlgError (a ValueError), what the Python path's LAPACK call raises on NaN.
+[[noreturn]] inline void raise_lin_alg_error(const std::string& message) {
+  py::object error = py::module_::import("numpy.linalg").attr("LinAlgError");
+  PyErr_SetString(error.ptr(), message.c_str());
+  throw py::error_already_set();
+}
 
 }  // namespace py_arrays
 }  // namespace drake_vs_kernels

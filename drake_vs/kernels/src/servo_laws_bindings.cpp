@@ -17,6 +17,7 @@ namespace py = pybind11;
 namespace k = drake_vs_kernels;
 using k::py_arrays::Array;
 using k::py_arrays::new_vector;
+using k::py_arrays::raise_lin_alg_error;
 using k::py_arrays::vector_data;
 using k::py_arrays::writable_data;
 
@@ -103,13 +104,6 @@ class PoseLaw {
   int n_;
   k::PoseLawParameters p_;
 };
-
-// numpy.linalg.LinAlgError (what the Python path's LAPACK call raises).
-[[noreturn]] void raise_lin_alg_error(const std::string& message) {
-  py::object error = py::module_::import("numpy.linalg").attr("LinAlgError");
-  PyErr_SetString(error.ptr(), message.c_str());
-  throw py::error_already_set();
-}
 
 class PartitionedLaw {
  public:
