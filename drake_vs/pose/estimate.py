@@ -6,6 +6,14 @@ pose as on a real robot), checks the input, starts from a linear solution (plana
 for a coplanar target, EPnP otherwise) or from a previous estimate (warm start, as a tracker
 does), and refines by Gauss-Newton on the pixel reprojection error.
 
+Four non-coplanar points skip EPnP (its 8 x 12 system has a 4-dimensional null space, and its
+weights often converge to a wrong pose): every P3P solution of the four point triples
+(:mod:`~drake_vs.pose.p3p`) is ranked by its reprojection error over the four points, the best
+``starts`` distinct ones are refined a few iterations, and the lowest RMS is refined to
+convergence (the ``p3p`` start).  The same multi-start backs up a non-coplanar estimate from EPnP
+(5 or more points) or from a warm start whose RMS exceeds ``retry_rms``: the lower RMS wins.
+(benchmarks/pose_minima.py counts the wrong minima on random views.)
+
 An estimate is invalid, with its reason, when: fewer than 4 points are usable (flagged valid
 with finite pixels); the usable model points are collinear; the image points are collinear
 (a plane seen edge-on); the linear start fails; the result puts a point behind the camera; the
@@ -16,13 +24,14 @@ carries the identity pose (or the warm start) and an infinite RMS, never NaN.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from drake_vs.features.rotation import quaternion_from_rotation_matrix, rotation_from_quaternion
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.pose.linear import LinearStartError, epnp_pose, homography_pose
+from drake_vs.pose.p3p import ranked_starts
 from drake_vs.pose.refine import refine_pose
 from drake_vs.pose.target import PoseTarget
 
@@ -47,6 +56,16 @@ class EstimatorOptions:
         collinearity_tolerance: relative second singular value below which the centred image
             points are a line.
         max_rms: bound on the reprojection RMS (px) of a valid estimate, or None.
+        starts: for 4 non-coplanar points, how many of the best distinct P3P starts (ranked by
+            their reprojection error over the 4 points) are refined; the lowest RMS wins.
+        start_iterations: Gauss-Newton iterations on each of those starts before the best one
+            is refined to convergence.
+        exact_rms: px: a start refined below this RMS is taken at once (exact pixels: no other
+            start can do better).
+        retry_rms: px: a non-coplanar estimate refined from a warm start or from EPnP (5 or
+            more points) whose RMS exceeds this also runs the P3P multi-start, and the lower
+            RMS wins; at or below it the estimate is kept without trying other starts (the
+            tracker's case).
     """
 
     max_iterations: int = 50
@@ -55,6 +74,10 @@ class EstimatorOptions:
     min_depth: float = 1e-6
     collinearity_tolerance: float = 1e-6
     max_rms: float | None = None
+    starts: int = 3
+    start_iterations: int = 4
+    exact_rms: float = 1e-6
+    retry_rms: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -68,7 +91,7 @@ class PoseEstimate:
         R_CO, p_CO: the same as a rotation matrix and a position (m).
         rms: reprojection RMS (px), inf when invalid.
         iterations: Gauss-Newton iterations.
-        start: ``homography``, ``epnp`` or ``warm`` (what the refinement started from).
+        start: ``homography``, ``epnp``, ``p3p`` or ``warm`` (what the refinement started from).
         jacobian, residual: the pixel Jacobian (2k x 6) and residual (2k) at the estimate, and
         used: the mask of the points used (for the AutoDiff step of a PoseEstimator).
     """
@@ -124,7 +147,7 @@ def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsic
     if _flatness(xy) <= options.collinearity_tolerance:
         return invalid_estimate("the image points are collinear (a degenerate view, e.g. a plane seen edge-on)",
                                 initial_pose)
-    result, start = None, ""
+    result, start, failure = None, "", None
     if initial_pose is not None:
         pose = np.asarray(initial_pose, dtype=float)
         result = refine_pose(rotation_from_quaternion(pose[:4]), pose[4:7], geometry.points, xy, K2,
@@ -132,20 +155,56 @@ def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsic
         start = "warm"
         if not _acceptable(result, options):
             result = None
-    if result is None:
+    if result is None and not (geometry.kind == "general" and len(xy) == 4):
+        # A 4-point non-coplanar target skips EPnP: its 8 x 12 system has a 4-dimensional null
+        # space, in which EPnP's weights can converge to a wrong pose; P3P below finds them all.
         try:
             R, p = homography_pose(geometry, xy) if geometry.kind == "coplanar" else epnp_pose(geometry, xy)
         except (LinearStartError, np.linalg.LinAlgError) as error:
-            return invalid_estimate(f"the linear start failed: {error}", initial_pose)
-        start = "homography" if geometry.kind == "coplanar" else "epnp"
-        result = refine_pose(R, p, geometry.points, xy, K2, options.max_iterations, options.tolerance,
-                             options.min_depth, options.relative_cost_tolerance)
+            failure = f"the linear start failed: {error}"
+        else:
+            start = "homography" if geometry.kind == "coplanar" else "epnp"
+            result = refine_pose(R, p, geometry.points, xy, K2, options.max_iterations, options.tolerance,
+                                 options.min_depth, options.relative_cost_tolerance)
+    if geometry.kind == "general" and (result is None or not _acceptable(result, options)
+                                       or result.rms > options.retry_rms):
+        candidate = _p3p_estimate(geometry, xy, K2, options)
+        if candidate is not None and (result is None or not _acceptable(result, options)
+                                      or (_acceptable(candidate, options) and candidate.rms < result.rms)):
+            result, start = candidate, "p3p"
+    if result is None:
+        return invalid_estimate(failure or "the linear start failed: no P3P solution puts the points in front of the "
+                                "camera", initial_pose)
     reason = _problem(result, options)
     if reason is not None:
         return invalid_estimate(reason, initial_pose)
     q = quaternion_from_rotation_matrix(result.R_CO)
     return PoseEstimate(True, None, np.concatenate([q, result.p_CO]), result.R_CO, result.p_CO, result.rms,
                         result.iterations, start, result.jacobian, result.residual, usable)
+
+
+def _p3p_estimate(geometry, xy, K2, options: EstimatorOptions):
+    """The multi-start of a non-coplanar target (normalized image points ``xy`` (k, 2), pixel
+    Jacobian ``K2``; RMS in px): the ``options.starts`` best distinct
+    P3P starts (:func:`~drake_vs.pose.p3p.ranked_starts`) each refined ``start_iterations``
+    times, the lowest RMS of them refined to convergence (its iterations count the start's).
+    None when no start keeps the points in front of the camera."""
+    R, p, _ = ranked_starts(geometry.points, geometry.triangles, xy, K2, options.starts, options.min_depth)
+    best = None
+    for R_start, p_start in zip(R, p):
+        trial = refine_pose(R_start, p_start, geometry.points, xy, K2, options.start_iterations, options.tolerance,
+                            options.min_depth, options.relative_cost_tolerance)
+        if trial.reason is None and (best is None or trial.rms < best.rms):
+            best = trial
+            if trial.rms <= options.exact_rms:
+                break
+    if best is None:
+        return None
+    if best.converged:
+        return best
+    result = refine_pose(best.R_CO, best.p_CO, geometry.points, xy, K2, options.max_iterations, options.tolerance,
+                         options.min_depth, options.relative_cost_tolerance)
+    return replace(result, iterations=best.iterations + result.iterations)
 
 
 @functools.lru_cache(maxsize=16)

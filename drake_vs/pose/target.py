@@ -9,9 +9,12 @@ on the model and the mask, so it is memoized.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
+
+from drake_vs.pose.p3p import TriangleModel, triangle_model, triples
 
 #: Relative singular-value threshold below which a point set is flat (coplanar) or a line.
 DEFAULT_FLATNESS_TOLERANCE = 1e-6
@@ -33,6 +36,8 @@ class TargetGeometry:
         plane_scale: the factor taking ``plane_coordinates`` to a mean distance sqrt(2) from
             the centroid (Hartley's normalization of the homography's DLT).
         control_distances: (6,) squared distances between the control points (EPnP).
+
+    The P3P model of the point triples, :attr:`triangles`, is computed on first use.
     """
 
     points: np.ndarray
@@ -44,6 +49,13 @@ class TargetGeometry:
     alphas: np.ndarray
     plane_scale: float
     control_distances: np.ndarray
+
+    @functools.cached_property
+    def triangles(self) -> TriangleModel:
+        """The P3P model (:class:`~drake_vs.pose.p3p.TriangleModel`) of the point triples the
+        multi-start uses: all of them for up to 6 points, else those of 6 well-spread points
+        (farthest-point sampling from the point farthest from the centroid): at most 20."""
+        return triangle_model(self.points, spread_triples(self.points))
 
 
 class PoseTarget:
@@ -100,3 +112,16 @@ def _geometry(points, tolerance) -> TargetGeometry:
     distances = ((control_points[a] - control_points[b]) ** 2).sum(axis=1)
     return TargetGeometry(points, kind, centroid, basis, plane_coordinates, control_points, alphas, plane_scale,
                           distances)
+
+
+def spread_triples(points, most: int = 6) -> np.ndarray:
+    """The index triples of ``points`` (k, 3) for P3P: all of them when k <= ``most``, else the
+    triples of ``most`` points picked by farthest-point sampling."""
+    if len(points) <= most:
+        return triples(len(points))
+    chosen = [int(np.argmax(((points - points.mean(axis=0)) ** 2).sum(axis=1)))]
+    distance = ((points - points[chosen[0]]) ** 2).sum(axis=1)
+    while len(chosen) < most:
+        chosen.append(int(np.argmax(distance)))
+        distance = np.minimum(distance, ((points - points[chosen[-1]]) ** 2).sum(axis=1))
+    return np.array(sorted(chosen))[triples(most)]
