@@ -169,12 +169,14 @@ def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsic
     if geometry.kind == "general" and (result is None or not _acceptable(result, options)
                                        or result.rms > options.retry_rms):
         candidate = _p3p_estimate(geometry, xy, K2, options)
-        if candidate is not None and (result is None or not _acceptable(result, options)
-                                      or (_acceptable(candidate, options) and candidate.rms < result.rms)):
+        if isinstance(candidate, str):
+            if start != "warm" or result is None or not _acceptable(result, options):
+                return invalid_estimate(failure or f"the linear start failed: {candidate}", initial_pose)
+        elif result is None or not _acceptable(result, options) or (_acceptable(candidate, options)
+                                                                    and candidate.rms < result.rms):
             result, start = candidate, "p3p"
     if result is None:
-        return invalid_estimate(failure or "the linear start failed: no P3P solution puts the points in front of the "
-                                "camera", initial_pose)
+        return invalid_estimate(failure, initial_pose)
     reason = _problem(result, options)
     if reason is not None:
         return invalid_estimate(reason, initial_pose)
@@ -185,26 +187,32 @@ def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsic
 
 def _p3p_estimate(geometry, xy, K2, options: EstimatorOptions):
     """The multi-start of a non-coplanar target (normalized image points ``xy`` (k, 2), pixel
-    Jacobian ``K2``; RMS in px): the ``options.starts`` best distinct
-    P3P starts (:func:`~drake_vs.pose.p3p.ranked_starts`) each refined ``start_iterations``
-    times, the lowest RMS of them refined to convergence (its iterations count the start's).
-    None when no start keeps the points in front of the camera."""
-    R, p, _ = ranked_starts(geometry.points, geometry.triangles, xy, K2, options.starts, options.min_depth)
+    Jacobian ``K2``; RMS in px): the ``options.starts`` best distinct P3P starts
+    (:func:`~drake_vs.pose.p3p.ranked_starts`) each refined ``start_iterations`` times, the lowest
+    RMS of them refined to convergence (its iterations count the start's).  A reason (str)
+    instead when no start keeps the points in front of the camera, or when a P3P solution with a
+    point behind the camera fits the image 10 times better (in RMS) than the best pose in front,
+    which is above ``retry_rms``: a target straddling the camera's plane."""
+    R, p, _, behind = ranked_starts(geometry.points, geometry.triangles, xy, K2, options.starts, options.min_depth)
     best = None
     for R_start, p_start in zip(R, p):
         trial = refine_pose(R_start, p_start, geometry.points, xy, K2, options.start_iterations, options.tolerance,
                             options.min_depth, options.relative_cost_tolerance)
-        if trial.reason is None and (best is None or trial.rms < best.rms):
+        # Lower by a margin: starts in the same basin tie to rounding, and the better-ranked one
+        # is kept (the compiled and the Python refinement then pick the same start).
+        if trial.reason is None and (best is None or trial.rms < best.rms * (1.0 - 1e-9)):
             best = trial
             if trial.rms <= options.exact_rms:
                 break
-    if best is None:
-        return None
-    if best.converged:
-        return best
-    result = refine_pose(best.R_CO, best.p_CO, geometry.points, xy, K2, options.max_iterations, options.tolerance,
-                         options.min_depth, options.relative_cost_tolerance)
-    return replace(result, iterations=best.iterations + result.iterations)
+    if best is not None and not best.converged:
+        result = refine_pose(best.R_CO, best.p_CO, geometry.points, xy, K2, options.max_iterations, options.tolerance,
+                             options.min_depth, options.relative_cost_tolerance)
+        best = replace(result, iterations=best.iterations + result.iterations)
+    behind_rms = np.sqrt(behind / len(xy))
+    if best is None or (best.rms > options.retry_rms and behind_rms < 0.1 * best.rms):
+        fit = f" (a pose with a point behind it fits to {behind_rms:.3g} px)" if np.isfinite(behind_rms) else ""
+        return f"no pose puts every point in front of the camera{fit}"
+    return best
 
 
 @functools.lru_cache(maxsize=16)

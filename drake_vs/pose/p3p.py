@@ -30,8 +30,11 @@ SAME_START_TOLERANCE = 1e-3
 
 
 def triples(k: int) -> np.ndarray:
-    """(C(k, 3), 3) the index triples of k points (for k = 4: leave out point 0, 1, 2, then 3)."""
-    return np.array(list(itertools.combinations(range(k), 3))[::-1])
+    """(C(k, 3), 3) the index triples of k points, rotated so that the first points (P1, the
+    one P3P puts in front of the camera) vary: for k = 4 each point is P1 of one triple."""
+    if k == 4:
+        return np.array([(1, 2, 3), (2, 3, 0), (3, 0, 1), (0, 1, 2)])
+    return np.array([np.roll(t, -(i % 3)) for i, t in enumerate(itertools.combinations(range(k), 3))])
 
 
 @dataclass(frozen=True)
@@ -123,8 +126,9 @@ def p3p_poses(model: TriangleModel, xy):
     """``(R_CO (4T, 3, 3), p_CO (4T, 3), ok (4T,))``: for each triple of ``model``, the four
     poses from the roots of its quartic (the real parts of non-real roots too, as starts near a
     double root) that project its three model points exactly onto their normalized image points
-    (from ``xy``, (k, 2)); ``ok`` is False where a solution is undefined (a pose of NaN) or puts a
-    point of the triple behind the camera.  The pose maps the triangle's frame in O onto that of
+    (from ``xy``, (k, 2)) with P1 in front of the camera; ``ok`` is False where a solution is
+    undefined (its pose is then NaN).  Solutions that put P2 or P3 behind the camera are kept
+    (they tell a target straddling the camera's plane, see :func:`ranked_starts`).  The pose maps the triangle's frame in O onto that of
     its camera-frame points (exact: a P3P solution keeps the triangle's sides)."""
     bearings = np.ones((len(xy), 3))
     bearings[:, :2] = xy
@@ -146,7 +150,7 @@ def p3p_poses(model: TriangleModel, xy):
         U0, U1, U2 = model.u_coefficients
         u = ((U0 * v + U1 * cb) * v + U2) / (2.0 * (cg - v * ca))
         s1 = np.sqrt(model.b2 / ((v - 2.0 * cb) * v + 1.0))
-        ok = (v > 0) & (u > 0) & (s1 < np.inf)
+        ok = (s1 < np.inf) & np.isfinite(u)
         j = bearings[model.index][:, None]  # (T, 1, 3 points, 3)
         points_C = np.stack([s1, s1 * u, s1 * v], axis=2)[:, :, :, None] * j  # (T, 4 roots, 3 points, 3)
         d1, d2 = points_C[:, :, 1] - points_C[:, :, 0], points_C[:, :, 2] - points_C[:, :, 0]
@@ -157,16 +161,22 @@ def p3p_poses(model: TriangleModel, xy):
 
 def ranked_starts(points_O, model: TriangleModel, xy, K2, count: int, min_depth: float = 1e-6):
     """The P3P poses of the triples of ``model`` that keep every point in front of the camera
-    (Z > ``min_depth``), ranked by their pixel reprojection cost over all k points
-    (``|K2 (xy_hat - xy)|^2``), near-duplicates removed: ``(R (m, 3, 3), p (m, 3), cost (m,))``
-    with ``m <= count``."""
+    (Z > ``min_depth``, m), ranked by their pixel reprojection cost over all k points
+    (``|K2 (xy_hat - xy)|^2``, px^2), near-duplicates removed: ``(R (m, 3, 3), p (m, 3),
+    cost (m,), behind)`` with ``m <= count``, and ``behind`` the lowest cost (px^2) of the
+    solutions that put a point behind the camera (projected through the centre all the same:
+    ``x = X / Z`` with Z < 0), inf if none: far below the best cost in front, the points are
+    not all in front of the camera."""
     R, p, ok = p3p_poses(model, xy)
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"):
         p_C = points_O @ np.swapaxes(R, 1, 2) + p[:, None, :]  # (B, k, 3)
         Z = p_C[:, :, 2:]
         d = (p_C[:, :, :2] / Z - xy) @ K2.T
         cost = (d * d).sum(axis=(1, 2))
-        cost[~(ok & (Z > min_depth).all(axis=(1, 2)))] = np.inf
+        cost[~(ok & (np.abs(Z) > min_depth).all(axis=(1, 2)))] = np.inf
+        front = (Z > min_depth).all(axis=(1, 2))
+    behind = float(cost[~front].min()) if (~front).any() else np.inf
+    cost[~front] = np.inf
     order = np.argsort(cost)
     order = order[cost[order] < np.inf][:3 * count]
     R, p, cost = R[order], p[order], cost[order]
@@ -175,4 +185,4 @@ def ranked_starts(points_O, model: TriangleModel, xy, K2, count: int, min_depth:
     same = ((np.abs(R[:, None] - R[None]).max(axis=(2, 3)) < SAME_START_TOLERANCE)
             & (np.abs(p[:, None] - p[None]).max(axis=2) <= scale))
     distinct = ~np.tril(same, -1).any(axis=1)
-    return R[distinct][:count], p[distinct][:count], cost[distinct][:count]
+    return R[distinct][:count], p[distinct][:count], cost[distinct][:count], behind
