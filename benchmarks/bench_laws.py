@@ -13,7 +13,8 @@ processes on a shared machine inflate the figures less than wall time would):
 3. the pose estimator per estimate, cold (linear start + Gauss-Newton) and warm-started from
    the previous frame's pose (the tracker case: the camera moved 1 mm and 0.5 deg), for the
    square (4 coplanar), the puma object (5 coplanar) and non-coplanar 4-, 5- and 6-point
-   targets;
+   targets (exact pixels), and the 4-point one cold with 0.3 px of noise (where the P3P
+   multi-start refines several starts instead of stopping at the first exact one);
 4. one sample of the shipped loop as a scenario builds it (``build_loop`` of tutorial4pts with
    ``controller.law`` set, RunJudge and loggers included, the early stop disabled), per law and
    pose source (``estimated``: a PoseEstimator, cold start every sample), against law ibvs.
@@ -157,6 +158,11 @@ def pose_estimates(repeat: int) -> dict:
         functions[name + ", cold"] = lambda uv=uv, target=target: estimate_pose(uv, None, target, K)
         functions[name + ", warm"] = lambda uv=uv, target=target, previous=previous: estimate_pose(
             uv, None, target, K, previous)
+        if name.startswith("box4"):  # noisy pixels: the P3P multi-start refines several starts
+            noisy = uv + np.random.default_rng(3).normal(scale=0.3, size=uv.shape)
+            assert estimate_pose(noisy, None, target, K).start == "p3p"
+            functions[name + ", 0.3 px noise, cold"] = lambda uv=noisy, target=target: estimate_pose(
+                uv, None, target, K)
     s, Z, _ = _measure(cases["square (4 coplanar)"][1], SQUARE)
     m, g = Measurement(s, Z), Goal(s + 0.01, Z)
     functions["(ibvs law numerics, for scale)"] = lambda: servo_law(ServoParameters(), m, g)
@@ -214,7 +220,7 @@ def main() -> None:
     if poses:
         print("Pose estimate (estimate_pose), and the ibvs law's numerics in the same run for scale:")
         for name, t in poses.items():
-            print(f"  {name:36s} {1e6 * t:7.1f} us")
+            print(f"  {name:48s} {1e6 * t:7.1f} us")
     if scenarios:
         print("tutorial4pts loop as built from the scenario (build_loop: judge and loggers), per 0.04 s sample:")
         for name, t in scenarios.items():

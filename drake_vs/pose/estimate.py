@@ -31,7 +31,7 @@ import numpy as np
 from drake_vs.features.rotation import quaternion_from_rotation_matrix, rotation_from_quaternion
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.pose.linear import LinearStartError, epnp_pose, homography_pose
-from drake_vs.pose.p3p import ranked_starts
+from drake_vs.pose.p3p import distinct, ranked_starts
 from drake_vs.pose.refine import refine_pose
 from drake_vs.pose.target import PoseTarget
 
@@ -193,17 +193,20 @@ def _p3p_estimate(geometry, xy, K2, options: EstimatorOptions):
     instead when no start keeps the points in front of the camera, or when a P3P solution with a
     point behind the camera fits the image 10 times better (in RMS) than the best pose in front,
     which is above ``retry_rms``: a target straddling the camera's plane."""
-    R, p, _, behind = ranked_starts(geometry.points, geometry.triangles, xy, K2, options.starts, options.min_depth)
+    R, p, _, behind = ranked_starts(geometry.points, geometry.triangles, xy, K2, 4 * options.starts,
+                                    options.min_depth)
     best = None
-    for R_start, p_start in zip(R, p):
-        trial = refine_pose(R_start, p_start, geometry.points, xy, K2, options.start_iterations, options.tolerance,
-                            options.min_depth, options.relative_cost_tolerance)
-        # Lower by a margin: starts in the same basin tie to rounding, and the better-ranked one
-        # is kept (the compiled and the Python refinement then pick the same start).
-        if trial.reason is None and (best is None or trial.rms < best.rms * (1.0 - 1e-9)):
-            best = trial
-            if trial.rms <= options.exact_rms:
-                break
+    if len(R):
+        best = _short_refinement(R[0], p[0], geometry, xy, K2, options)
+        if best is None or best.rms > options.exact_rms:  # not exact pixels: the other distinct starts
+            for i in distinct(R, p)[1:options.starts]:
+                trial = _short_refinement(R[i], p[i], geometry, xy, K2, options)
+                # Lower by a margin: starts in the same basin tie to rounding, and the better-ranked
+                # one is kept (the compiled and the Python refinement then pick the same start).
+                if trial is not None and (best is None or trial.rms < best.rms * (1.0 - 1e-9)):
+                    best = trial
+                    if best.rms <= options.exact_rms:
+                        break
     if best is not None and not best.converged:
         result = refine_pose(best.R_CO, best.p_CO, geometry.points, xy, K2, options.max_iterations, options.tolerance,
                              options.min_depth, options.relative_cost_tolerance)
@@ -213,6 +216,13 @@ def _p3p_estimate(geometry, xy, K2, options: EstimatorOptions):
         fit = f" (a pose with a point behind it fits to {behind_rms:.3g} px)" if np.isfinite(behind_rms) else ""
         return f"no pose puts every point in front of the camera{fit}"
     return best
+
+
+def _short_refinement(R, p, geometry, xy, K2, options: EstimatorOptions):
+    """``options.start_iterations`` of Gauss-Newton from a start, or None if it failed."""
+    trial = refine_pose(R, p, geometry.points, xy, K2, options.start_iterations, options.tolerance,
+                        options.min_depth, options.relative_cost_tolerance)
+    return trial if trial.reason is None else None
 
 
 @functools.lru_cache(maxsize=16)

@@ -55,6 +55,8 @@ class TriangleModel:
         frames_T: (T, 1, 3, 3) per triple the transposed orthonormal frame of its triangle in O
             (rows: the unit vector P1 -> P2, the in-plane normal to it towards P3, the normal).
         centroids: (T, 1, 3, 1) the triangles' centroids in O (m).
+        local: (T, 1, 3, k) all the points' coordinates in each triangle's frame, from its
+            centroid (m): a P3P solution puts them at ``F_C local + c_C`` in C.
         companion: (T, 4, 4) zeros with the companion matrix's ones below the diagonal.
     """
 
@@ -65,6 +67,7 @@ class TriangleModel:
     b2: np.ndarray
     frames_T: np.ndarray
     centroids: np.ndarray
+    local: np.ndarray
     companion: np.ndarray
 
 
@@ -98,9 +101,10 @@ def triangle_model(points_O, index: np.ndarray) -> TriangleModel:
     u_coefficients = np.stack([amc - 1.0, -2.0 * amc, amc + 1.0])[:, :, None]
     companion = np.zeros((len(index), 4, 4))
     companion[:, [1, 2, 3], [0, 1, 2]] = 1.0
+    frames_T, centroids = np.swapaxes(frames, -1, -2), P.mean(axis=1)
+    local = frames_T @ (np.asarray(points_O, dtype=float).T[None] - centroids[:, :, None])
     return TriangleModel(index, np.stack([index[:, [1, 0, 0]], index[:, [2, 2, 1]]]), C, u_coefficients,
-                         b2[:, None], np.swapaxes(frames, -1, -2)[:, None], P.mean(axis=1)[:, None, :, None],
-                         companion)
+                         b2[:, None], frames_T[:, None], centroids[:, None, :, None], local[:, None], companion)
 
 
 def _cross(a, b):
@@ -116,26 +120,33 @@ _PLUS, _MINUS = np.array([5, 6, 1]), np.array([7, 2, 3])
 def _frames(d1, d2):
     """(..., 3, 3): the orthonormal frames (columns e1, e2, e3) of triangles with edges d1 = P2 - P1,
     d2 = P3 - P1 (..., 3): e1 along d1, e3 along d1 x d2, e2 = e3 x e1."""
-    e3 = _cross(d1, d2)
-    e1 = d1 / np.sqrt((d1 * d1).sum(axis=-1))[..., None]
-    e3 /= np.sqrt((e3 * e3).sum(axis=-1))[..., None]
-    return np.stack([e1, _cross(e3, e1), e3], axis=-1)
+    frames = np.empty((*d1.shape, 3))
+    e1, e2, e3 = frames[..., 0], frames[..., 1], frames[..., 2]
+    e1[...], e3[...] = d1, _cross(d1, d2)
+    frames /= np.sqrt(_add((frames * frames), axis=-2))[..., None, :]  # e2 is 0 so far
+    e2[...] = _cross(e3, e1)
+    return frames
 
 
-def p3p_poses(model: TriangleModel, xy):
-    """``(R_CO (4T, 3, 3), p_CO (4T, 3), ok (4T,))``: for each triple of ``model``, the four
-    poses from the roots of its quartic (the real parts of non-real roots too, as starts near a
-    double root) that project its three model points exactly onto their normalized image points
-    (from ``xy``, (k, 2)) with P1 in front of the camera; ``ok`` is False where a solution is
-    undefined (its pose is then NaN).  Solutions that put P2 or P3 behind the camera are kept
-    (they tell a target straddling the camera's plane, see :func:`ranked_starts`).  The pose maps the triangle's frame in O onto that of
-    its camera-frame points (exact: a P3P solution keeps the triangle's sides)."""
+_add = np.add.reduce
+
+
+def camera_triangles(model: TriangleModel, xy):
+    """``(F_C (T, 4, 3, 3), c_C (T, 4, 3, 1), ok (T, 4))``: for each triple of ``model`` and each
+    root of its quartic (the real parts of non-real roots too, as starts near a double root), the
+    frame (columns, see :class:`TriangleModel`) and centroid (m) in C of the triangle that
+    projects exactly onto the triple's normalized image points (from ``xy``, (k, 2)) with P1 in
+    front of the camera; ``ok`` is False where a solution is undefined (then NaN).  Solutions
+    that put P2 or P3 behind the camera are kept (they tell a target straddling the camera's
+    plane, see :func:`ranked_starts`).  The pose of a solution is ``R_CO = F_C F_O^T``,
+    ``p_CO = c_C - R_CO c_O``: exact, as a P3P solution keeps the triangle's sides."""
+    T = len(model.index)
     bearings = np.ones((len(xy), 3))
     bearings[:, :2] = xy
-    bearings /= np.sqrt((bearings * bearings).sum(axis=1))[:, None]
+    bearings /= np.sqrt(_add(bearings * bearings, axis=1))[:, None]
     first, second = model.cosine_pairs
-    cosines = np.ones((len(first), 4))  # [1, cos alpha, cos beta, cos gamma] per triple
-    cosines[:, 1:] = (bearings[first] * bearings[second]).sum(axis=2)
+    cosines = np.ones((T, 4))  # [1, cos alpha, cos beta, cos gamma] per triple
+    cosines[:, 1:] = _add(bearings[first] * bearings[second], axis=2)
     monomials = cosines[:, _MONOMIALS[0]] * cosines[:, _MONOMIALS[1]] * cosines[:, _MONOMIALS[2]]
     A = model.coefficients @ monomials[:, :, None]  # (T, 5, 1): A4 .. A0
     companion = model.companion.copy()
@@ -150,39 +161,56 @@ def p3p_poses(model: TriangleModel, xy):
         U0, U1, U2 = model.u_coefficients
         u = ((U0 * v + U1 * cb) * v + U2) / (2.0 * (cg - v * ca))
         s1 = np.sqrt(model.b2 / ((v - 2.0 * cb) * v + 1.0))
-        ok = (s1 < np.inf) & np.isfinite(u)
+        ok = (s1 < np.inf) & (np.abs(u) < np.inf)
         j = bearings[model.index][:, None]  # (T, 1, 3 points, 3)
-        points_C = np.stack([s1, s1 * u, s1 * v], axis=2)[:, :, :, None] * j  # (T, 4 roots, 3 points, 3)
-        d1, d2 = points_C[:, :, 1] - points_C[:, :, 0], points_C[:, :, 2] - points_C[:, :, 0]
-        R = _frames(d1, d2) @ model.frames_T  # (T, 4, 3, 3)
-        p = points_C.sum(axis=2) * (1.0 / 3.0) - (R @ model.centroids)[..., 0]
-    return R.reshape(-1, 3, 3), p.reshape(-1, 3), ok.reshape(-1)
+        distances = np.empty((T, 4, 3, 1))
+        distances[:, :, 0, 0], distances[:, :, 1, 0], distances[:, :, 2, 0] = s1, s1 * u, s1 * v
+        points_C = distances * j  # (T, 4 roots, 3 points, 3)
+        frames = _frames(points_C[:, :, 1] - points_C[:, :, 0], points_C[:, :, 2] - points_C[:, :, 0])
+        centroids = _add(points_C, axis=2)[..., None] * (1.0 / 3.0)
+    return frames, centroids, ok
+
+
+def p3p_poses(model: TriangleModel, xy):
+    """``(R_CO (4T, 3, 3), p_CO (4T, 3), ok (4T,))``: the poses of :func:`camera_triangles`."""
+    frames, centroids, ok = camera_triangles(model, xy)
+    R = frames @ model.frames_T
+    return R.reshape(-1, 3, 3), (centroids - R @ model.centroids).reshape(-1, 3), ok.reshape(-1)
+
+
+_SUB, _DIAGONAL = [1, 2, 3], [0, 1, 2]
+_COSINE_FIRST, _COSINE_SECOND = [1, 0, 0], [2, 2, 1]
 
 
 def ranked_starts(points_O, model: TriangleModel, xy, K2, count: int, min_depth: float = 1e-6):
-    """The P3P poses of the triples of ``model`` that keep every point in front of the camera
-    (Z > ``min_depth``, m), ranked by their pixel reprojection cost over all k points
-    (``|K2 (xy_hat - xy)|^2``, px^2), near-duplicates removed: ``(R (m, 3, 3), p (m, 3),
-    cost (m,), behind)`` with ``m <= count``, and ``behind`` the lowest cost (px^2) of the
-    solutions that put a point behind the camera (projected through the centre all the same:
-    ``x = X / Z`` with Z < 0), inf if none: far below the best cost in front, the points are
-    not all in front of the camera."""
-    R, p, ok = p3p_poses(model, xy)
+    """The P3P poses of the triples of ``model`` (of the points ``points_O``, (k, 3) m in O) that
+    keep every point in front of the camera (Z > ``min_depth``, m), ranked by their pixel
+    reprojection cost over all k points (``|K2 (xy_hat - xy)|^2``, px^2): ``(R (m, 3, 3),
+    p (m, 3), cost (m,), behind)`` with ``m <= count`` (near-duplicates not removed: see
+    :func:`distinct`), and ``behind`` the lowest cost (px^2) of the solutions that put a point
+    behind the camera (projected through the centre all the same: ``x = X / Z`` with Z < 0), inf
+    if none: far below the best cost in front, the points are not all in front of the camera."""
+    frames, centroids, ok = camera_triangles(model, xy)
     with np.errstate(invalid="ignore", divide="ignore"):
-        p_C = points_O @ np.swapaxes(R, 1, 2) + p[:, None, :]  # (B, k, 3)
+        p_C = frames @ model.local + centroids  # (T, 4, 3, k): every point, per solution
         Z = p_C[:, :, 2:]
-        d = (p_C[:, :, :2] / Z - xy) @ K2.T
-        cost = (d * d).sum(axis=(1, 2))
-        cost[~(ok & (np.abs(Z) > min_depth).all(axis=(1, 2)))] = np.inf
-        front = (Z > min_depth).all(axis=(1, 2))
-    behind = float(cost[~front].min()) if (~front).any() else np.inf
-    cost[~front] = np.inf
-    order = np.argsort(cost)
-    order = order[cost[order] < np.inf][:3 * count]
-    R, p, cost = R[order], p[order], cost[order]
-    # A candidate is dropped when a better-ranked one is the same pose.
-    scale = SAME_START_TOLERANCE * float(np.abs(p[:, 2]).max()) if len(p) else 0.0
+        d = K2 @ (p_C[:, :, :2] / Z - xy.T)
+        cost = _add(_add(d * d, axis=3), axis=2)
+        cost[~(ok & (np.abs(Z) > min_depth).all(axis=(2, 3)))] = np.inf
+    front = (Z > min_depth).all(axis=(2, 3))
+    behind = float(np.where(front, np.inf, cost).min())
+    cost = np.where(front, cost, np.inf).reshape(-1)
+    order = np.argsort(cost)[:count]
+    order = order[cost[order] < np.inf]
+    R = frames.reshape(-1, 3, 3)[order] @ model.frames_T[order // 4, 0]
+    p = centroids.reshape(-1, 3)[order] - (R @ model.centroids[order // 4, 0])[:, :, 0]
+    return R, p, cost[order], behind
+
+
+def distinct(R, p) -> np.ndarray:
+    """The indices of the poses (R (m, 3, 3), p (m, 3) m) that no earlier one duplicates (within
+    :data:`SAME_START_TOLERANCE`)."""
+    scale = SAME_START_TOLERANCE * float(np.abs(p[:, 2]).max())
     same = ((np.abs(R[:, None] - R[None]).max(axis=(2, 3)) < SAME_START_TOLERANCE)
             & (np.abs(p[:, None] - p[None]).max(axis=2) <= scale))
-    distinct = ~np.tril(same, -1).any(axis=1)
-    return R[distinct][:count], p[distinct][:count], cost[distinct][:count], behind
+    return np.flatnonzero(~np.tril(same, -1).any(axis=1))
