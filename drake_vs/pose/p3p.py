@@ -123,7 +123,8 @@ def _frames(d1, d2):
     frames = np.empty((*d1.shape, 3))
     e1, e2, e3 = frames[..., 0], frames[..., 1], frames[..., 2]
     e1[...], e3[...] = d1, _cross(d1, d2)
-    frames /= np.sqrt(_add((frames * frames), axis=-2))[..., None, :]  # e2 is 0 so far
+    e13 = frames[..., ::2]  # the columns e1, e3 (a view)
+    e13 /= np.sqrt(_add(e13 * e13, axis=-2))[..., None, :]
     e2[...] = _cross(e3, e1)
     return frames
 
