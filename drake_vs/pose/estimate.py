@@ -189,7 +189,8 @@ def _p3p_estimate(geometry, xy, K2, options: EstimatorOptions):
     """The multi-start of a non-coplanar target (normalized image points ``xy`` (k, 2), pixel
     Jacobian ``K2``; RMS in px): the ``options.starts`` best distinct P3P starts
     (:func:`~drake_vs.pose.p3p.ranked_starts`) each refined ``start_iterations`` times, the lowest
-    RMS of them refined to convergence (its iterations count the start's).  A reason (str)
+    RMS of them refined to convergence (its iterations count the start's, ``max_iterations`` in
+    all).  A reason (str)
     instead when no start keeps the points in front of the camera, or when a P3P solution with a
     point behind the camera fits the image 10 times better (in RMS) than the best pose in front,
     which is above ``retry_rms``: a target straddling the camera's plane."""
@@ -208,8 +209,9 @@ def _p3p_estimate(geometry, xy, K2, options: EstimatorOptions):
                     if best.rms <= options.exact_rms:
                         break
     if best is not None and not best.converged:
-        result = refine_pose(best.R_CO, best.p_CO, geometry.points, xy, K2, options.max_iterations, options.tolerance,
-                             options.min_depth, options.relative_cost_tolerance)
+        result = refine_pose(best.R_CO, best.p_CO, geometry.points, xy, K2,
+                             max(options.max_iterations - best.iterations, 1), options.tolerance, options.min_depth,
+                             options.relative_cost_tolerance)
         best = replace(result, iterations=best.iterations + result.iterations)
     behind_rms = np.sqrt(behind / len(xy))
     if best is None or (best.rms > options.retry_rms and behind_rms < 0.1 * best.rms):
