@@ -138,7 +138,8 @@ def epnp_pose(geometry: TargetGeometry, xy):
     L = np.einsum("kpd,kpd->pk", dv[_I], dv[_J]) * _TWICE_OFF_DIAGONAL
     rho = geometry.control_distances
     betas = _refine_betas(np.array(_beta_approximations(L, rho)), L, rho)  # (3 candidates, 4)
-    points_C = np.einsum("kc,bcd->bkd", geometry.alphas, np.tensordot(betas, V, axes=1))  # (3, k, 3)
+    # The control points of each candidate, (3, 4, 3), then the points: (3, k, 3).
+    points_C = geometry.alphas @ (betas @ eigenvectors[:, :4].T).reshape(-1, 4, 3)
     points_C *= np.where(points_C[:, :, 2].sum(axis=1) < 0, -1.0, 1.0)[:, None, None]
     in_front = (points_C[:, :, 2] > 0).all(axis=1)
     if not in_front.any():
