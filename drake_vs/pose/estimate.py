@@ -65,7 +65,8 @@ class EstimatorOptions:
         retry_rms: px: a non-coplanar estimate refined from a warm start or from EPnP (5 or
             more points) whose RMS exceeds this also runs the P3P multi-start, and the lower
             RMS wins; at or below it the estimate is kept without trying other starts (the
-            tracker's case).
+            tracker's case).  Raise it where a calibration error leaves every estimate's RMS
+            above it (each would pay the multi-start for the same minimum).
     """
 
     max_iterations: int = 50
@@ -172,9 +173,9 @@ def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsic
         if isinstance(candidate, str):
             if start != "warm" or result is None or not _acceptable(result, options):
                 return invalid_estimate(failure or f"the linear start failed: {candidate}", initial_pose)
-        elif result is None or not _acceptable(result, options) or (_acceptable(candidate, options)
-                                                                    and candidate.rms < result.rms):
-            result, start = candidate, "p3p"
+        elif result is None or not _acceptable(result, options) or (
+                _acceptable(candidate, options) and candidate.rms < result.rms * (1.0 - 1e-9)):
+            result, start = candidate, "p3p"  # (a tie to rounding is the same minimum: kept)
     if result is None:
         return invalid_estimate(failure, initial_pose)
     reason = _problem(result, options)
