@@ -179,10 +179,6 @@ def p3p_poses(model: TriangleModel, xy):
     return R.reshape(-1, 3, 3), (centroids - R @ model.centroids).reshape(-1, 3), ok.reshape(-1)
 
 
-_SUB, _DIAGONAL = [1, 2, 3], [0, 1, 2]
-_COSINE_FIRST, _COSINE_SECOND = [1, 0, 0], [2, 2, 1]
-
-
 def ranked_starts(points_O, model: TriangleModel, xy, K2, count: int, min_depth: float = 1e-6):
     """The P3P poses of the triples of ``model`` (of the points ``points_O``, (k, 3) m in O) that
     keep every point in front of the camera (Z > ``min_depth``, m), ranked by their pixel
