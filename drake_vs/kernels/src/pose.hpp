@@ -7,25 +7,19 @@
 
 #include <cmath>
 
+#include "rotation.hpp"
+
 namespace drake_vs_kernels {
 
 // (R_AB, p_AB) of X_AB = X_WA^-1 X_WB (R row-major 3x3); quaternions need not be unit.
 // Same arithmetic as drake_vs.se3.relative_rotation_and_position.
 inline void relative_rotation_and_position(const double* a, const double* b, double* R, double* p) {
   const double aw = a[0], ax = a[1], ay = a[2], az = a[3];
-  const double bw = b[0], bx = b[1], by = b[2], bz = b[3];
-  const double w = aw * bw + ax * bx + ay * by + az * bz;
-  const double x = aw * bx - ax * bw - ay * bz + az * by;
-  const double y = aw * by + ax * bz - ay * bw - az * bx;
-  const double z = aw * bz - ax * by + ay * bx - az * bw;
-  const double s = 2.0 / (w * w + x * x + y * y + z * z);
-  const double xs = x * s, ys = y * s, zs = z * s;
-  const double wx = w * xs, wy = w * ys, wz = w * zs;
-  const double xx = x * xs, xy = x * ys, xz = x * zs;
-  const double yy = y * ys, yz = y * zs, zz = z * zs;
-  R[0] = 1.0 - (yy + zz); R[1] = xy - wz;         R[2] = xz + wy;
-  R[3] = xy + wz;         R[4] = 1.0 - (xx + zz); R[5] = yz - wx;
-  R[6] = xz - wy;         R[7] = yz + wx;         R[8] = 1.0 - (xx + yy);
+  // q_AB = conj(q_WA) q_WB (adding a negated product rounds as subtracting it: the same bits)
+  const double conjugate[4] = {aw, -ax, -ay, -az};
+  double q[4];
+  quaternion_product(conjugate, b, q);
+  rotation_from_quaternion(q, R);
   const double n = 1.0 / (aw * aw + ax * ax + ay * ay + az * az);
   const double dx = b[4] - a[4], dy = b[5] - a[5], dz = b[6] - a[6];
   const double tx = 2.0 * n * (ay * dz - az * dy);

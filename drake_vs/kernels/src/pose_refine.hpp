@@ -11,6 +11,8 @@
 #include <cmath>
 #include <vector>
 
+#include "rotation.hpp"
+
 namespace drake_vs_kernels {
 
 struct RefineResult {
@@ -25,27 +27,6 @@ struct RefineResult {
 };
 
 namespace pose_refine {
-
-constexpr double kSmallAngleSquared = 1e-12;  // drake_vs.features.rotation._SMALL_ANGLE_SQUARED
-
-// exp([theta u]x) as drake_vs.features.rotation.rotation_from_theta_u.
-inline void rotation_from_theta_u(const double* w, double* Rd) {
-  const double a = w[0], b = w[1], c = w[2];
-  const double t2 = a * a + b * b + c * c;
-  double s1, s2;
-  if (t2 < kSmallAngleSquared) {
-    s1 = 1.0 - t2 / 6.0;
-    s2 = 0.5 - t2 / 24.0;
-  } else {
-    const double t = std::sqrt(t2);
-    s1 = std::sin(t) / t;
-    const double h = std::sin(0.5 * t);
-    s2 = 2.0 * h * h / t2;
-  }
-  Rd[0] = 1.0 - s2 * (b * b + c * c); Rd[1] = s2 * a * b - s1 * c;       Rd[2] = s2 * a * c + s1 * b;
-  Rd[3] = s2 * a * b + s1 * c;       Rd[4] = 1.0 - s2 * (a * a + c * c); Rd[5] = s2 * b * c - s1 * a;
-  Rd[6] = s2 * a * c - s1 * b;       Rd[7] = s2 * b * c + s1 * a;       Rd[8] = 1.0 - s2 * (a * a + b * b);
-}
 
 // Image points of the pose and the pixel Jacobian (2k x 6); false if a point has Z <= min_depth.
 inline bool reprojection(const double* R, const double* p, const double* P, int k, const double* K2,
@@ -155,7 +136,7 @@ inline RefineResult refine_pose(const double* R0, const double* p0, const double
     bool lowered = false;
     for (int halving = 0; halving < 9; ++halving) {
       double Rd[9];
-      pr::rotation_from_theta_u(step + 3, Rd);
+      rotation_from_theta_u(step + 3, Rd);
       for (int a = 0; a < 3; ++a) {
         for (int c = 0; c < 3; ++c)
           R_new[3 * a + c] = Rd[3 * a] * out.R[c] + Rd[3 * a + 1] * out.R[3 + c] + Rd[3 * a + 2] * out.R[6 + c];
