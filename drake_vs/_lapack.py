@@ -48,5 +48,6 @@ dgemv = _blas.dgemv
 ddot = _blas.ddot
 dposv = _module.dposv
 dsyevd = _module.dsyevd
+dgeev = _module.dgeev
 
-__all__ = ["ddot", "dgemv", "dgesdd", "dposv", "dsyevd"]
+__all__ = ["ddot", "dgeev", "dgemv", "dgesdd", "dposv", "dsyevd"]

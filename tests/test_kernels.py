@@ -148,7 +148,7 @@ def test_scipy_lapack_is_registered():
 
     assert native.uses_scipy_lapack() == hasattr(_lapack.dgesdd, "_cpointer")
     with pytest.raises(TypeError):
-        native.use_scipy_lapack("dgesdd", "dgemv", "ddot")  # not capsules
+        native.use_scipy_lapack("dgesdd", "dgemv", "ddot", "dgeev")  # not capsules
     assert native.uses_scipy_lapack() == hasattr(_lapack.dgesdd, "_cpointer")  # a refusal keeps them
 
 
@@ -653,3 +653,47 @@ def test_homography_start_agrees_with_the_python_path(rng):
         for function in (homography_pose, homography_pose_python):
             with pytest.raises(LinearStartError, match=why):
                 function(geometry, xy)
+
+
+def test_p3p_starts_agree_with_the_python_path(rng):
+    """The compiled P3P starts (src/p3p.hpp) against ranked_starts_python on random 4-point views
+    (exact and noisy pixels): as many starts, the same best one (its cost to 1e-6 relative); the
+    others can differ where a root is near a double one (the real part of a complex pair:
+    conditioned like sqrt(eps), 0.5 % apart in cost measured), which is why what matters is
+    checked next: the estimates built on them (compiled path) against the all-Python estimate,
+    the same verdicts, reasons and start kinds, the poses to 1e-9."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    import pose_views
+
+    from drake_vs.pose import PoseTarget, estimate_pose
+    from drake_vs.pose.p3p import ranked_starts, ranked_starts_python, triangle_model, triples
+
+    if not native.uses_scipy_lapack():
+        pytest.skip("the compiled P3P needs SciPy's LAPACK")
+    K2 = pose_views.K.pixel_jacobian
+    checked = 0
+    for sigma in (0.0, 0.3, 2.0):
+        for points, R, p, uv, noisy in pose_views.cases(int(rng.integers(1000)), 4, 100, sigma):
+            target = PoseTarget(points)
+            pixels = (noisy if sigma else uv).reshape(-1)
+            xy = (pixels.reshape(-1, 2) - [pose_views.K.cx, pose_views.K.cy]) @ np.linalg.inv(K2).T
+            model = triangle_model(points, triples(4))
+            _, _, cost_c, _ = ranked_starts(points, model, xy, K2, 12)
+            _, _, cost_py, _ = ranked_starts_python(points, model, xy, K2, 12)
+            assert len(cost_c) == len(cost_py)
+            if len(cost_c):
+                assert cost_c[0] == pytest.approx(cost_py[0], rel=1e-6, abs=1e-4)  # px^2
+            compiled = estimate_pose(pixels, None, target, pose_views.K)
+            with kernels.python_only():
+                python = estimate_pose(pixels, None, target, pose_views.K)
+            assert (compiled.valid, compiled.reason, compiled.start) == (python.valid, python.reason, python.start)
+            if compiled.valid:
+                np.testing.assert_allclose(compiled.R_CO, python.R_CO, atol=1e-9)
+                np.testing.assert_allclose(compiled.p_CO, python.p_CO, atol=1e-9)
+                checked += 1
+    assert checked > 250
+    with pytest.raises(ValueError, match="not a point"):
+        native.p3p_ranked_starts(np.eye(4, 3), np.array([[0, 1, 7]]), np.zeros((4, 2)), K2, 4, 1e-6)

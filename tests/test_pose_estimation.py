@@ -245,9 +245,11 @@ def test_noisy_pixels_end_in_no_wrong_minimum(k):
 
 @pytest.mark.skipif(kernels.active() is None, reason="the compiled kernels are not built")
 def test_compiled_and_python_multi_start_agree():
-    """The multi-start with the compiled refinement against the pure-Python one, on 4- and
-    5-point views with exact, noisy and badly scaled pixels (the EPnP start retried): the same
-    start and iterations, the pose to 1e-10, the RMS to 1e-9 relative."""
+    """The multi-start with the compiled P3P starts and refinement against the pure-Python one,
+    on 4- and 5-point views with exact, noisy and badly scaled pixels (the EPnP start retried):
+    the same start, the iterations within one (the compiled P3P's roots come from SciPy's LAPACK,
+    the Python ones from NumPy's: a start a few ulps apart can converge one iteration sooner),
+    the pose to 1e-10, the RMS to 1e-9 relative."""
     for k in (4, 5):
         for points, _, _, uv, noisy in pose_views.cases(7, k, 60, 0.3):
             target = PoseTarget(points)
@@ -255,7 +257,8 @@ def test_compiled_and_python_multi_start_agree():
                 compiled = estimate_pose(pixels, None, target, pose_views.K)
                 with kernels.python_only():
                     python = estimate_pose(pixels, None, target, pose_views.K)
-                assert (compiled.start, compiled.iterations) == (python.start, python.iterations)
+                assert compiled.start == python.start
+                assert abs(compiled.iterations - python.iterations) <= 1
                 np.testing.assert_allclose(compiled.pose_CO, python.pose_CO, rtol=0, atol=1e-10)
                 assert compiled.rms == pytest.approx(python.rms, rel=1e-9, abs=1e-12)
 

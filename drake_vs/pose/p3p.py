@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drake_vs import kernels
+
 #: Two candidate starts closer than this (largest entry of the difference of their rotation
 #: matrices, and of their positions relative to the largest depth p_z) are the same start.
 SAME_START_TOLERANCE = 1e-3
@@ -180,6 +182,17 @@ def p3p_poses(model: TriangleModel, xy):
 
 
 def ranked_starts(points_O, model: TriangleModel, xy, K2, count: int, min_depth: float = 1e-6):
+    """:func:`ranked_starts_python`, in C++ when the compiled kernels are active (``p3p_ranked_starts``
+    of src/p3p.hpp: the same starts to about 1e-12, its quartic's roots by SciPy's dgeev where
+    this calls NumPy's eigvals; a root near a double one, and the order of equal costs, may
+    differ: they are starts, refined by Gauss-Newton)."""
+    native = kernels.active()
+    if native is None or not native.uses_scipy_lapack():
+        return ranked_starts_python(points_O, model, xy, K2, count, min_depth)
+    return native.p3p_ranked_starts(points_O, model.index, xy, K2, int(count), float(min_depth))
+
+
+def ranked_starts_python(points_O, model: TriangleModel, xy, K2, count: int, min_depth: float = 1e-6):
     """The P3P poses of the triples of ``model`` (of the points ``points_O``, (k, 3) m in O) that
     keep every point in front of the camera (Z > ``min_depth``, m), ranked by their pixel
     reprojection cost over all k points (``|K2 (xy_hat - xy)|^2``, px^2): ``(R (m, 3, 3),

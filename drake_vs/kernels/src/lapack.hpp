@@ -32,17 +32,35 @@ using DgemvFunction = void (*)(const char* trans, const int* m, const int* n, co
                                const int* incy, std::size_t trans_length);
 
 using DdotFunction = double (*)(const int* n, const double* x, const int* incx, const double* y, const int* incy);
+using DgeevFunction = void (*)(const char* jobvl, const char* jobvr, const int* n, double* a, const int* lda,
+                               double* wr, double* wi, double* vl, const int* ldvl, double* vr, const int* ldvr,
+                               double* work, const int* lwork, int* info, std::size_t jobvl_length,
+                               std::size_t jobvr_length);
 
 struct ScipyLapack {
   DgesddFunction dgesdd = nullptr;
   DgemvFunction dgemv = nullptr;
   DdotFunction ddot = nullptr;
-  bool ready() const { return dgesdd != nullptr && dgemv != nullptr && ddot != nullptr; }
+  DgeevFunction dgeev = nullptr;
+  bool ready() const { return dgesdd != nullptr && dgemv != nullptr && ddot != nullptr && dgeev != nullptr; }
 };
+
 
 inline ScipyLapack& scipy_lapack() {
   static ScipyLapack routines;
   return routines;
+}
+
+// The eigenvalues (wr + i wi) of a column-major n x n matrix a (destroyed), through SciPy's dgeev
+// without vectors; returns LAPACK's info.
+inline int scipy_eigenvalues(int n, double* a, double* wr, double* wi) {
+  const char no = 'N';
+  const int one = 1, lwork = std::max(4 * n, 1);
+  std::vector<double> work(lwork);
+  double unused = 0.0;
+  int info = 0;
+  scipy_lapack().dgeev(&no, &no, &n, a, &n, wr, wi, &unused, &one, &unused, &one, work.data(), &lwork, &info, 1, 1);
+  return info;
 }
 
 // SVD failure reported by LAPACK (info != 0), as the Python path's LinAlgError.

@@ -12,6 +12,7 @@
 #include "dense.hpp"
 #include "ibvs.hpp"
 #include "pose.hpp"
+#include "p3p.hpp"
 #include "pose_refine.hpp"
 #include "homography.hpp"
 #include "projection.hpp"
@@ -211,13 +212,15 @@ py::tuple pseudo_inverse_apply(const Array& L, const Array& e, bool damped, doub
   return py::make_tuple(x, r.condition);
 }
 
-// Register SciPy's dgesdd, dgemv and ddot (the `_cpointer` capsules of scipy.linalg._flapack.dgesdd
-// and scipy.linalg._fblas.dgemv, .ddot) so the laws run the Python path's own routines.
-void use_scipy_lapack(const py::capsule& dgesdd, const py::capsule& dgemv, const py::capsule& ddot) {
+// Register SciPy's dgesdd, dgemv, ddot and dgeev (the `_cpointer` capsules of scipy.linalg._flapack.
+// dgesdd, .dgeev and scipy.linalg._fblas.dgemv, .ddot) so the kernels run the Python path's routines.
+void use_scipy_lapack(const py::capsule& dgesdd, const py::capsule& dgemv, const py::capsule& ddot,
+                      const py::capsule& dgeev) {
   auto& routines = k::scipy_lapack();
   routines.dgesdd = reinterpret_cast<k::DgesddFunction>(PyCapsule_GetPointer(dgesdd.ptr(), PyCapsule_GetName(dgesdd.ptr())));
   routines.dgemv = reinterpret_cast<k::DgemvFunction>(PyCapsule_GetPointer(dgemv.ptr(), PyCapsule_GetName(dgemv.ptr())));
   routines.ddot = reinterpret_cast<k::DdotFunction>(PyCapsule_GetPointer(ddot.ptr(), PyCapsule_GetName(ddot.ptr())));
+  routines.dgeev = reinterpret_cast<k::DgeevFunction>(PyCapsule_GetPointer(dgeev.ptr(), PyCapsule_GetName(dgeev.ptr())));
   if (!routines.ready()) {
     PyErr_Clear();  // PyCapsule_GetPointer's error: replaced by the message below
     routines = k::ScipyLapack{};
@@ -251,6 +254,33 @@ py::tuple refine_pose(const Array& R, const Array& p, const Array& points_O, con
     r = r_out;
   }
   return py::make_tuple(R_out, p_out, result.rms, result.iterations, result.converged, result.reason, J, r);
+}
+
+// ranked_starts of drake_vs/pose/p3p.py: (R (m, 3, 3), p (m, 3), cost (m,), behind) of the P3P
+// solutions of the triples (T, 3) of points_O (k, 3) keeping every point in front, best first.
+py::tuple p3p_ranked_starts(const Array& points_O, const py::array_t<int, py::array::c_style | py::array::forcecast>& triples,
+                            const Array& xy, const Array& K2, int count, double min_depth) {
+  const py::ssize_t k = points_O.ndim() == 2 ? points_O.shape(0) : -1;
+  if (k < 3) throw py::value_error("p3p_ranked_starts: points_O must be a k x 3 array, k >= 3");
+  if (triples.ndim() != 2 || triples.shape(1) != 3) throw py::value_error("p3p_ranked_starts: triples must be T x 3");
+  if (!k::scipy_lapack().ready()) throw py::value_error("p3p_ranked_starts: needs SciPy's LAPACK (use_scipy_lapack)");
+  const int* t = triples.data();
+  for (py::ssize_t i = 0; i < triples.size(); ++i)
+    if (t[i] < 0 || t[i] >= k) throw py::value_error("p3p_ranked_starts: a triple's index is not a point");
+  double behind;
+  const auto starts = k::p3p::ranked_starts(
+      matrix_data(points_O, k, 3, "p3p_ranked_starts: points_O"), static_cast<int>(k), t,
+      static_cast<int>(triples.shape(0)), matrix_data(xy, k, 2, "p3p_ranked_starts: xy"),
+      matrix_data(K2, 2, 2, "p3p_ranked_starts: K2"), count, min_depth, &behind);
+  const py::ssize_t m = static_cast<py::ssize_t>(starts.size());
+  py::array_t<double> R({m, py::ssize_t(3), py::ssize_t(3)}), p({m, py::ssize_t(3)});
+  auto cost = new_vector(m);
+  for (py::ssize_t i = 0; i < m; ++i) {
+    std::copy(starts[i].R, starts[i].R + 9, R.mutable_data() + 9 * i);
+    std::copy(starts[i].p, starts[i].p + 3, p.mutable_data() + 3 * i);
+    cost.mutable_data()[i] = starts[i].cost;
+  }
+  return py::make_tuple(R, p, cost, behind);
 }
 
 // homography_pose of drake_vs/pose/linear.py: (status, R_CO (3, 3), p_CO (3,)); status 0 ok,
@@ -378,8 +408,8 @@ PYBIND11_MODULE(_native, m) {
   m.def("last_jacobi_sweeps", [] { return k::last_sweep_count(); },
         "Sweeps of the last one-sided Jacobi SVD in this thread (diagnostics).");
   m.def("interaction_matrix", &interaction_matrix, py::arg("s"), py::arg("Z"));
-  m.def("use_scipy_lapack", &use_scipy_lapack, py::arg("dgesdd"), py::arg("dgemv"), py::arg("ddot"),
-        "Run the laws' LAPACK and BLAS through SciPy's dgesdd, dgemv and ddot (f2py `_cpointer` capsules).");
+  m.def("use_scipy_lapack", &use_scipy_lapack, py::arg("dgesdd"), py::arg("dgemv"), py::arg("ddot"), py::arg("dgeev"),
+        "Run the kernels' LAPACK and BLAS through SciPy's dgesdd, dgemv, ddot and dgeev (f2py `_cpointer` capsules).");
   m.def("uses_scipy_lapack", [] { return k::scipy_lapack().ready(); },
         "Whether the pseudo-inverse runs through SciPy's LAPACK (else the Jacobi SVD).");
   m.def("pseudo_inverse_apply", &pseudo_inverse_apply, py::arg("L"), py::arg("e"), py::arg("damped"),
@@ -389,6 +419,8 @@ PYBIND11_MODULE(_native, m) {
   m.def("refine_pose", &refine_pose, py::arg("R"), py::arg("p"), py::arg("points_O"), py::arg("xy_measured"),
         py::arg("K2"), py::arg("max_iterations"), py::arg("tolerance"), py::arg("min_depth"),
         py::arg("relative_cost_tolerance"));
+  m.def("p3p_ranked_starts", &p3p_ranked_starts, py::arg("points_O"), py::arg("triples"), py::arg("xy"), py::arg("K2"),
+        py::arg("count"), py::arg("min_depth"));
   m.def("homography_pose", &homography_pose, py::arg("xy"), py::arg("plane_coordinates"), py::arg("plane_scale"),
         py::arg("plane_basis"), py::arg("centroid"));
   m.def("se3_exp_increment", &se3_exp_increment, py::arg("twist"), py::arg("dt"));
