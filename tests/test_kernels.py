@@ -148,7 +148,7 @@ def test_scipy_lapack_is_registered():
 
     assert native.uses_scipy_lapack() == hasattr(_lapack.dgesdd, "_cpointer")
     with pytest.raises(TypeError):
-        native.use_scipy_lapack("dgesdd", "dgemv", "ddot", "dgeev")  # not capsules
+        native.use_scipy_lapack("dgesdd", "dgemv", "ddot", "dgeev", "dsyevd")  # not capsules
     assert native.uses_scipy_lapack() == hasattr(_lapack.dgesdd, "_cpointer")  # a refusal keeps them
 
 
@@ -697,3 +697,43 @@ def test_p3p_starts_agree_with_the_python_path(rng):
     assert checked > 250
     with pytest.raises(ValueError, match="not a point"):
         native.p3p_ranked_starts(np.eye(4, 3), np.array([[0, 1, 7]]), np.zeros((4, 2)), K2, 4, 1e-6)
+
+
+def test_epnp_start_agrees_with_the_python_path():
+    """The compiled EPnP start (src/epnp.hpp, 6 points or more) against epnp_pose_python on random
+    6- and 8-point views, exact and noisy: the start to 1e-8 (m, and rotation entries), and the
+    estimates built on it against the all-Python ones: the same verdicts and starts, the poses to
+    1e-12.  Fewer points keep the Python start (their null space's basis is arbitrary)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    import pose_views
+
+    from drake_vs.pose import PoseTarget, estimate_pose
+    from drake_vs.pose.linear import COMPILED_EPNP_POINTS, epnp_pose, epnp_pose_python
+
+    if not native.uses_scipy_lapack():
+        pytest.skip("the compiled EPnP needs SciPy's LAPACK")
+    assert COMPILED_EPNP_POINTS == 6
+    inverse_K2 = np.linalg.inv(pose_views.K.pixel_jacobian)
+    for k in (6, 8):
+        for sigma in (0.0, 0.5):
+            for points, R, p, uv, noisy in pose_views.cases(40 + k, k, 60, sigma):
+                target = PoseTarget(points)
+                pixels = (noisy if sigma else uv).reshape(-1)
+                xy = (pixels.reshape(-1, 2) - [pose_views.K.cx, pose_views.K.cy]) @ inverse_K2.T
+                geometry = target.geometry(None)
+                R_c, p_c = epnp_pose(geometry, xy)
+                R_py, p_py = epnp_pose_python(geometry, xy)
+                np.testing.assert_allclose(R_c, R_py, atol=1e-8)
+                np.testing.assert_allclose(p_c, p_py, atol=1e-8)
+                if sigma == 0.0:
+                    np.testing.assert_allclose(R_c, R, atol=1e-7)
+                compiled = estimate_pose(pixels, None, target, pose_views.K)
+                with kernels.python_only():
+                    python = estimate_pose(pixels, None, target, pose_views.K)
+                assert (compiled.valid, compiled.reason, compiled.start) == (python.valid, python.reason, python.start)
+                np.testing.assert_allclose(compiled.pose_CO, python.pose_CO, atol=1e-12)
+    status, _, _ = native.epnp_pose(np.eye(6, 3), np.zeros((6, 4)), np.zeros(6), np.zeros((6, 2)))
+    assert status == 2  # all-zero weights: a rank-deficient sub-system, refused (LinearStartError in Python)

@@ -21,7 +21,7 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
 ``PointProjector(p_OP, pixel_jacobian, principal_point, uv_centre, uv_inverse_half_size, min_depth, calibration_A=None, calibration_b=None)``
     ``.project(pose_WC, pose_WO) -> (features (2N,), depths (N,), visible (N,))``: PointCamera's
     cache value.  Build it with :func:`point_projector`.
-``use_scipy_lapack(dgesdd_capsule, dgemv_capsule, ddot_capsule, dgeev_capsule)``, ``uses_scipy_lapack()``
+``use_scipy_lapack(dgesdd, dgemv, ddot, dgeev, dsyevd)`` (f2py ``_cpointer`` capsules), ``uses_scipy_lapack()``
     the pseudo-inverse's LAPACK: registered at import with SciPy's own routines (f2py
     ``_cpointer`` capsules), so the compiled law reproduces the Python law bit for bit; without
     them a one-sided Jacobi SVD (equal to about 1e-15).
@@ -54,6 +54,8 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
     estimate's Gauss-Newton (drake_vs.pose.refine.refine_pose).
 ``p3p_ranked_starts(points_O, triples, xy, K2, count, min_depth) -> (R (m, 3, 3), p (m, 3), cost (m,), behind)``
     the pose estimate's P3P starts (drake_vs.pose.p3p.ranked_starts; needs SciPy's LAPACK).
+``epnp_pose(points_O, alphas, control_distances, xy) -> (status, R_CO, p_CO)``
+    a non-coplanar target's EPnP start (drake_vs.pose.linear.epnp_pose; needs SciPy's LAPACK).
 ``homography_pose(xy, plane_coordinates, plane_scale, plane_basis, centroid) -> (status, R_CO, p_CO)``
     a coplanar target's linear pose start (drake_vs.pose.linear.homography_pose; needs SciPy's LAPACK).
 ``PoseLaw(num_points, kind, gain, depth_mode, constant_depth, max_linear_speed, max_angular_speed, exact_hold, period, p_OP, reference_index)``
@@ -121,15 +123,16 @@ def _load():
 
 
 def _use_scipy_lapack(module) -> None:
-    """Give the extension SciPy's own dgesdd, dgemv, ddot and dgeev, so its laws are the Python path's
+    """Give the extension SciPy's own dgesdd, dgemv, ddot, dgeev and dsyevd, so its laws are the Python path's
     bit for bit (see src/lapack.hpp); without them it keeps its Jacobi SVD (and the laws that
     need NumPy's BLAS products stay in Python)."""
     from drake_vs import _lapack
 
     try:
         module.use_scipy_lapack(_lapack.dgesdd._cpointer, _lapack.dgemv._cpointer, _lapack.ddot._cpointer,
-                                _lapack.dgeev._cpointer)
-    except (AttributeError, ValueError):  # another SciPy layout: the Jacobi SVD (~1e-15 apart)
+                                _lapack.dgeev._cpointer, _lapack.dsyevd._cpointer)
+    except (AttributeError, TypeError, ValueError):  # another SciPy layout, or an extension built
+        # from other sources: the Jacobi SVD (~1e-15 apart), and the kernels that need LAPACK off
         pass
 
 

@@ -123,7 +123,34 @@ def procrustes(points_O, points_C):
 
 
 def epnp_pose(geometry: TargetGeometry, xy):
-    """``(R_CO, p_CO)`` of a non-coplanar target (k >= 4 points) from normalized points (k, 2)."""
+    """``(R_CO, p_CO)`` of a non-coplanar target (k >= 4 points) from normalized points (k, 2).
+
+    With the compiled kernels (and SciPy's LAPACK registered) and 6 or more points it runs in C++
+    (src/epnp.hpp: the same steps, its eigenvectors from the same dsyevd; equal to rounding:
+    5e-10 on random views).  With 4 or 5 points the 2k x 12 system has a null space of dimension
+    4 or 2 for exact pixels, whose basis LAPACK picks by the last bits of ``M^T M`` (NumPy's syrk
+    here, a plain sum there): the compiled start would be another start (of 450 five-point views,
+    one ended from another kind of start and one 2.5e-8 away), so those stay on :func:`epnp_pose_python`, the reference."""
+    native = kernels.active()
+    if native is not None and native.uses_scipy_lapack() and len(xy) >= COMPILED_EPNP_POINTS:
+        status, R_CO, p_CO = native.epnp_pose(geometry.points, geometry.alphas, geometry.control_distances,
+                                              np.asarray(xy, dtype=float))
+        if status == 0:
+            return R_CO, p_CO
+        raise LinearStartError(_EPNP_ERRORS[status])
+    return epnp_pose_python(geometry, xy)
+
+
+#: Fewest points whose EPnP start runs compiled (see :func:`epnp_pose`).
+COMPILED_EPNP_POINTS = 6
+
+_EPNP_ERRORS = {1: "the EPnP eigenproblem did not converge",
+                2: "a rank-deficient EPnP sub-system (degenerate configuration)",
+                3: "EPnP found no pose with the points in front of the camera"}
+
+
+def epnp_pose_python(geometry: TargetGeometry, xy):
+    """:func:`epnp_pose` in NumPy (the reference)."""
     alphas, k = geometry.alphas, len(xy)
     M = np.zeros((k, 2, 4, 3))
     M[:, 0, :, 0] = M[:, 1, :, 1] = alphas

@@ -37,12 +37,19 @@ using DgeevFunction = void (*)(const char* jobvl, const char* jobvr, const int* 
                                double* work, const int* lwork, int* info, std::size_t jobvl_length,
                                std::size_t jobvr_length);
 
+using DsyevdFunction = void (*)(const char* jobz, const char* uplo, const int* n, double* a, const int* lda,
+                                double* w, double* work, const int* lwork, int* iwork, const int* liwork, int* info,
+                                std::size_t jobz_length, std::size_t uplo_length);
+
 struct ScipyLapack {
   DgesddFunction dgesdd = nullptr;
   DgemvFunction dgemv = nullptr;
   DdotFunction ddot = nullptr;
   DgeevFunction dgeev = nullptr;
-  bool ready() const { return dgesdd != nullptr && dgemv != nullptr && ddot != nullptr && dgeev != nullptr; }
+  DsyevdFunction dsyevd = nullptr;
+  bool ready() const {
+    return dgesdd != nullptr && dgemv != nullptr && ddot != nullptr && dgeev != nullptr && dsyevd != nullptr;
+  }
 };
 
 

@@ -12,6 +12,7 @@
 #include "dense.hpp"
 #include "ibvs.hpp"
 #include "pose.hpp"
+#include "epnp.hpp"
 #include "p3p.hpp"
 #include "pose_refine.hpp"
 #include "homography.hpp"
@@ -212,15 +213,17 @@ py::tuple pseudo_inverse_apply(const Array& L, const Array& e, bool damped, doub
   return py::make_tuple(x, r.condition);
 }
 
-// Register SciPy's dgesdd, dgemv, ddot and dgeev (the `_cpointer` capsules of scipy.linalg._flapack.
-// dgesdd, .dgeev and scipy.linalg._fblas.dgemv, .ddot) so the kernels run the Python path's routines.
+// Register SciPy's dgesdd, dgemv, ddot, dgeev and dsyevd (the `_cpointer` capsules of
+// scipy.linalg._flapack.dgesdd, .dgeev, .dsyevd and scipy.linalg._fblas.dgemv, .ddot) so the kernels
+// run the Python path's routines.
 void use_scipy_lapack(const py::capsule& dgesdd, const py::capsule& dgemv, const py::capsule& ddot,
-                      const py::capsule& dgeev) {
+                      const py::capsule& dgeev, const py::capsule& dsyevd) {
   auto& routines = k::scipy_lapack();
   routines.dgesdd = reinterpret_cast<k::DgesddFunction>(PyCapsule_GetPointer(dgesdd.ptr(), PyCapsule_GetName(dgesdd.ptr())));
   routines.dgemv = reinterpret_cast<k::DgemvFunction>(PyCapsule_GetPointer(dgemv.ptr(), PyCapsule_GetName(dgemv.ptr())));
   routines.ddot = reinterpret_cast<k::DdotFunction>(PyCapsule_GetPointer(ddot.ptr(), PyCapsule_GetName(ddot.ptr())));
   routines.dgeev = reinterpret_cast<k::DgeevFunction>(PyCapsule_GetPointer(dgeev.ptr(), PyCapsule_GetName(dgeev.ptr())));
+  routines.dsyevd = reinterpret_cast<k::DsyevdFunction>(PyCapsule_GetPointer(dsyevd.ptr(), PyCapsule_GetName(dsyevd.ptr())));
   if (!routines.ready()) {
     PyErr_Clear();  // PyCapsule_GetPointer's error: replaced by the message below
     routines = k::ScipyLapack{};
@@ -281,6 +284,21 @@ py::tuple p3p_ranked_starts(const Array& points_O, const py::array_t<int, py::ar
     cost.mutable_data()[i] = starts[i].cost;
   }
   return py::make_tuple(R, p, cost, behind);
+}
+
+// epnp_pose of drake_vs/pose/linear.py: (status, R_CO (3, 3), p_CO (3,)); status 0 ok, 1 LAPACK
+// failed, 2 a rank-deficient sub-system, 3 no candidate with the points in front.
+py::tuple epnp_pose(const Array& points_O, const Array& alphas, const Array& control_distances, const Array& xy) {
+  const py::ssize_t k = points_O.ndim() == 2 ? points_O.shape(0) : -1;
+  if (k < 4) throw py::value_error("epnp_pose: points_O must be a k x 3 array, k >= 4");
+  if (!k::scipy_lapack().ready()) throw py::value_error("epnp_pose: needs SciPy's LAPACK (use_scipy_lapack)");
+  py::array_t<double> R({py::ssize_t(3), py::ssize_t(3)});
+  auto p = new_vector(3);
+  const auto status = k::epnp::epnp_pose(
+      matrix_data(points_O, k, 3, "epnp_pose: points_O"), matrix_data(alphas, k, 4, "epnp_pose: alphas"),
+      vector_data(control_distances, 6, "epnp_pose: control_distances"), static_cast<int>(k),
+      matrix_data(xy, k, 2, "epnp_pose: xy"), R.mutable_data(), p.mutable_data());
+  return py::make_tuple(static_cast<int>(status), R, p);
 }
 
 // homography_pose of drake_vs/pose/linear.py: (status, R_CO (3, 3), p_CO (3,)); status 0 ok,
@@ -409,7 +427,8 @@ PYBIND11_MODULE(_native, m) {
         "Sweeps of the last one-sided Jacobi SVD in this thread (diagnostics).");
   m.def("interaction_matrix", &interaction_matrix, py::arg("s"), py::arg("Z"));
   m.def("use_scipy_lapack", &use_scipy_lapack, py::arg("dgesdd"), py::arg("dgemv"), py::arg("ddot"), py::arg("dgeev"),
-        "Run the kernels' LAPACK and BLAS through SciPy's dgesdd, dgemv, ddot and dgeev (f2py `_cpointer` capsules).");
+        py::arg("dsyevd"),
+        "Run the kernels' LAPACK and BLAS through SciPy's dgesdd, dgemv, ddot, dgeev and dsyevd (f2py `_cpointer` capsules).");
   m.def("uses_scipy_lapack", [] { return k::scipy_lapack().ready(); },
         "Whether the pseudo-inverse runs through SciPy's LAPACK (else the Jacobi SVD).");
   m.def("pseudo_inverse_apply", &pseudo_inverse_apply, py::arg("L"), py::arg("e"), py::arg("damped"),
@@ -421,6 +440,7 @@ PYBIND11_MODULE(_native, m) {
         py::arg("relative_cost_tolerance"));
   m.def("p3p_ranked_starts", &p3p_ranked_starts, py::arg("points_O"), py::arg("triples"), py::arg("xy"), py::arg("K2"),
         py::arg("count"), py::arg("min_depth"));
+  m.def("epnp_pose", &epnp_pose, py::arg("points_O"), py::arg("alphas"), py::arg("control_distances"), py::arg("xy"));
   m.def("homography_pose", &homography_pose, py::arg("xy"), py::arg("plane_coordinates"), py::arg("plane_scale"),
         py::arg("plane_basis"), py::arg("centroid"));
   m.def("se3_exp_increment", &se3_exp_increment, py::arg("twist"), py::arg("dt"));
