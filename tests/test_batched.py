@@ -315,3 +315,98 @@ def test_what_cannot_be_batched_is_said_and_runs_one_by_one():
 def test_the_1000_run_region_sweep_batched_agrees_with_single_runs():
     verdicts = _check_agreement(TUTORIAL, _region_starts(1000))
     assert len(verdicts) == 1000
+
+
+K_BELIEVED_2 = CameraIntrinsics(fx=760.0, fy=820.0, cx=300.0, cy=250.0, width=640, height=480)
+
+
+def test_a_batched_point_camera_with_a_belief_per_run_is_each_runs_point_camera(rng):
+    B = 4
+    poses = _random_poses(rng, B)
+    pose_WO = np.array([1.0, 0, 0, 0, 0.0, 0.0, 0.0])
+    beliefs = [K_BELIEVED, None, K_BELIEVED_2, K]  # None and K itself: no calibration error
+    batch = BatchedPointCamera(P_OP, K, pose_WO, B, image_margin=2.0, believed_intrinsics=beliefs)
+    context = batch.CreateDefaultContext()
+    batch.GetInputPort("camera_pose").FixValue(context, poses.reshape(-1))
+    features = batch.GetOutputPort("features").Eval(context).reshape(B, -1)
+    visible = batch.GetOutputPort("visible").Eval(context).reshape(B, -1)
+    for b, believed in enumerate(beliefs):
+        single = PointCamera(P_OP, K, image_margin=2.0, believed_intrinsics=None if believed is K else believed)
+        c = single.CreateDefaultContext()
+        single.GetInputPort("target_pose").FixValue(c, pose_WO)
+        single.GetInputPort("camera_pose").FixValue(c, poses[b])
+        np.testing.assert_allclose(features[b], single.GetOutputPort("features").Eval(c), rtol=1e-13, atol=1e-13)
+        np.testing.assert_array_equal(visible[b], single.GetOutputPort("visible").Eval(c))
+    with pytest.raises(ValueError, match="3 believed intrinsics for a batch of 4"):
+        BatchedPointCamera(P_OP, K, pose_WO, B, believed_intrinsics=beliefs[:3])
+
+
+def test_the_batched_law_with_a_goal_per_run_is_the_ibvs_law_per_run(rng):
+    B = 5
+    p = IbvsParameters(gain=0.7, period=0.04, depth_mode="mean")
+    s_star = np.array([-0.13, -0.13, 0.13, -0.13, 0.13, 0.13, -0.13, 0.13]) + rng.normal(scale=0.02, size=(B, 8))
+    Z_star = np.full(4, 0.75)
+    s = s_star + rng.normal(scale=0.1, size=(B, 8))
+    Z = 0.75 + rng.uniform(-0.2, 0.4, size=(B, 4))
+    singles = [ibvs_twist(s[b], Z[b], s_star[b], Z_star, p.gain, p.depth_mode) for b in range(B)]
+    active = np.ones(B)
+    active[1] = 0
+    for path in ("compiled", "python"):
+        with kernels.python_only() if path == "python" else contextlib.nullcontext():
+            controller = BatchedIbvsController(4, B, p, s_star, Z_star)
+        context = controller.CreateDefaultContext()
+        controller.GetInputPort("features").FixValue(context, s.reshape(-1))
+        controller.GetInputPort("depths").FixValue(context, Z.reshape(-1))
+        controller.GetInputPort("active").FixValue(context, active)
+        update = controller.EvalUniquePeriodicDiscreteUpdate(context)
+        twists, conditions = update.get_vector(0).get_value().reshape(B, 6), update.get_vector(1).get_value()
+        for b in np.flatnonzero(active):
+            np.testing.assert_allclose(twists[b], singles[b][0], rtol=1e-12, atol=1e-15, err_msg=path)
+            assert conditions[b] == pytest.approx(singles[b][1], rel=1e-12)
+        np.testing.assert_array_equal(twists[1], np.zeros(6))
+
+
+def test_a_batch_of_calibration_errors_agrees_with_the_single_runs():
+    """Runs that differ in the intrinsics their controllers believe (two robustness levels, three
+    sign draws each, from the scenario's start and from two region starts): each batched run is
+    its single run (verdict, reason, steps, sample times; camera poses to 1e-9)."""
+    from drake_vs.scenario import believed_intrinsics
+    from drake_vs.studies.robustness import calibration_overrides, trial_signs
+
+    scenario = scenario_with(TUTORIAL, **{"simulation.duration": 12.0, "simulation.stop_tolerance": 1e-4})
+    scenarios = [scenario_with(scenario, **calibration_overrides(scenario, eps, signs))
+                 for eps in (0.1, 0.4) for signs in trial_signs(3, seed=2)]
+    start = simulate(scenario).log.pose_WC[0]
+    poses = np.vstack([np.tile(start, (len(scenarios), 1)), _region_starts(2, seed=5)])
+    scenarios += scenarios[:2]
+    batch = simulate_batch(scenario, poses, trajectories=True, believed=[believed_intrinsics(s) for s in scenarios])
+    verdicts = []
+    for member, pose, summary, (t, path) in zip(scenarios, poses, batch.summaries, batch.trajectories):
+        single = simulate(member, initial_pose_WC=pose)
+        s = single.summary
+        assert (summary["verdict"], summary["reason"], summary["final_time"], summary["integrator_steps"]) == \
+            (s.verdict, s.reason, s.final_time, s.integrator_steps)
+        np.testing.assert_array_equal(t, single.log.t)
+        np.testing.assert_allclose(path, single.log.pose_WC, atol=1e-9, rtol=0)
+        for name in ("final_error_norm", "final_translation_error", "final_rotation_error"):
+            assert summary[name] == pytest.approx(getattr(s, name), abs=1e-9)
+        verdicts.append(s.verdict)
+    assert len(set(verdicts)) >= 2  # converged and timed out (or lost) runs in one batch
+
+
+def test_the_engine_batches_runs_that_differ_in_calibration_and_gets_the_pool_records():
+    from drake_vs.studies import Run
+    from drake_vs.studies.robustness import calibration_overrides, trial_signs
+
+    scenario = scenario_with(TUTORIAL, **{"simulation.duration": 6.0})
+    runs = [Run(f"{eps}/{j}", scenario, calibration_overrides(scenario, eps, signs))
+            for eps in (0.05, 0.2) for j, signs in enumerate(trial_signs(3, seed=4))]
+    assert all_batchable(runs) and isinstance(default_executor(runs), BatchedExecutor)
+    batched = run_sweep(runs, BatchedExecutor(), progress=False)
+    pool = run_sweep(runs, LocalPool(1), progress=False)
+    assert all(r["worker"].endswith(":batched") for r in batched.records)
+    for a, b in zip(batched.records, pool.records):
+        a, b = comparable(a), comparable(b)
+        for name in ("final_error_norm", "final_translation_error", "final_rotation_error"):
+            assert a.pop(name) == pytest.approx(b.pop(name), abs=1e-9)
+        assert a == b

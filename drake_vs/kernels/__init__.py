@@ -32,7 +32,8 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
     ``.update(s, Z, s_star, Z_star, feature_valid, twist_out) -> condition``: the same twist
     written into ``twist_out`` (a writable contiguous array of 6: the sampled controller's state).
     ``.batch_update(s (B*2N), Z (B*N), s_star, Z_star, active (B), twists_out (B*6), conditions_out (B), jacobi=False)``:
-    the law on every active run of a batch, in place (BatchedIbvsController); ``jacobi`` picks
+    the law on every active run of a batch, in place (BatchedIbvsController); ``s_star`` (2N)
+    and ``Z_star`` (N) are one goal for every run, or a goal per run (B*2N, B*N); ``jacobi`` picks
     the one-sided Jacobi SVD (faster, ~1e-15) over SciPy's LAPACK (the single run's bits).
     ``.feature_error(s, s_star, Z, feature_valid=None)``: ``s - s*`` with unusable rows zeroed.
     Build it with :func:`ibvs_law`.

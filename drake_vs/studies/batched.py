@@ -1,5 +1,7 @@
-"""Batched free-camera runs: B runs of one free-camera scenario (one law, one goal; each its own
-start pose) in one Drake diagram, integrated by Drake's Simulator like the single-run diagram.
+"""Batched free-camera runs: B runs of one free-camera scenario (one law; each its own start pose
+and, optionally, its own intrinsic calibration error: the intrinsics its controller believes,
+hence its own desired features) in one Drake diagram, integrated by Drake's Simulator like the
+single-run diagram.
 
 ::
 
@@ -18,6 +20,19 @@ give, its final errors and times) and optionally the camera trajectories; :class
 is the sweep engine's executor for such runs.  :func:`batchable` says whether a scenario can be
 batched: a free camera with an ideal sensor, the sampled IBVS law, the exact hold, a still
 target, and features lost ending the run (``on_feature_loss: stop``).
+
+**Calibration errors.**  Runs that differ in ``sensor.calibration_error`` (fx_scale, fy_scale,
+cx_offset, cy_offset) share a batch: as in the single-run loop, the camera projects with the
+true intrinsics (what is visible, the depths), each run's features are read through its
+believed intrinsics ``K_b^-1 K (x, y)``, and its goal ``s*_b`` is what the true camera sees at
+the goal read through the same belief (:func:`~drake_vs.loops.parts.desired_measurement`);
+``Z*`` does not depend on the belief.
+
+**Metrics.**  A run's ``metrics`` callable is computed here when it says it reads only the
+camera trajectory (an attribute ``from_poses = True``): it is given a :class:`PoseResult`
+whose ``log`` has ``t``, ``pose_WC``, ``pose_WO``, ``p_OP`` (and ``pose_CO``, ``p_CO``), the
+rows the single run logs, and whose ``loop`` has ``scenario``, ``geometry``, ``intrinsics``
+and ``believed_intrinsics``.  Other metrics make their runs go one by one.
 """
 
 from __future__ import annotations
@@ -39,6 +54,7 @@ from drake_vs.scenario import (
     derive_geometry,
     ibvs_parameters,
     make_intrinsics,
+    scenario_with,
     target_points,
 )
 from drake_vs.se3 import pose_vector_from_rigid_transform, relative_pose_vectors, rotation_angle_between
@@ -96,26 +112,39 @@ class BatchedLoop:
     end_time: float
 
 
-def build_batched_loop(scenario: Scenario, initial_poses_WC, log_poses: bool = False) -> BatchedLoop:
-    """The batched diagram of ``scenario`` for B start poses ``initial_poses_WC`` (B, 7)."""
+def build_batched_loop(scenario: Scenario, initial_poses_WC, log_poses: bool = False,
+                       believed=None) -> BatchedLoop:
+    """The batched diagram of ``scenario`` for B start poses ``initial_poses_WC`` (B, 7) (the
+    pose vectors of C in W).  ``believed``: None (every run believes the scenario's intrinsics),
+    or B :class:`~drake_vs.intrinsics.CameraIntrinsics`, the intrinsics each run's controller
+    believes (see the module docstring)."""
     why = batchable(scenario)
     if why is not None:
         raise ValueError(f"{scenario.source}: cannot batch this scenario: {why}")
     poses = np.atleast_2d(np.asarray(initial_poses_WC, dtype=float))
-    intrinsics, believed = make_intrinsics(scenario), believed_intrinsics(scenario)
+    intrinsics = make_intrinsics(scenario)
     geometry = derive_geometry(scenario)
     p_OP = target_points(scenario)
     parameters = ibvs_parameters(scenario)
     sim = scenario.simulation
     B, n, T = len(poses), len(p_OP), parameters.period
     pose_WO = pose_vector_from_rigid_transform(geometry.X_WO)
-    s_star, Z_star = desired_measurement(geometry, p_OP, intrinsics, believed)
+    if believed is None:
+        believed = believed_intrinsics(scenario)
+        s_star, Z_star = desired_measurement(geometry, p_OP, intrinsics, believed)
+        believed_map = None if believed is intrinsics else believed
+    else:
+        believed = [intrinsics if k is None or k == intrinsics else k for k in believed]
+        if len(believed) != B:
+            raise ValueError(f"build_batched_loop: {len(believed)} believed intrinsics for {B} start poses")
+        goals = [desired_measurement(geometry, p_OP, intrinsics, k) for k in believed]
+        s_star, Z_star = np.stack([g[0] for g in goals]), goals[0][1]  # Z* is the true camera's
+        believed_map = [None if k is intrinsics else k for k in believed]
 
     builder = DiagramBuilder()
     camera = builder.AddNamedSystem("batched_free_camera", BatchedFreeCamera(poses, T))
     point_camera = builder.AddNamedSystem("batched_point_camera", BatchedPointCamera(
-        p_OP, intrinsics, pose_WO, B, image_margin=sim.image_margin,
-        believed_intrinsics=None if believed is intrinsics else believed))
+        p_OP, intrinsics, pose_WO, B, image_margin=sim.image_margin, believed_intrinsics=believed_map))
     controller = builder.AddNamedSystem("batched_ibvs_controller", BatchedIbvsController(n, B, parameters, s_star, Z_star))
     _, Z0, _ = point_camera.project(camera.initial_poses_WC)
     limits = sim.max_depth_ratio * np.maximum(Z0.max(axis=1), Z_star.max())
@@ -177,12 +206,14 @@ def _reasons(loop: BatchedLoop, table: np.ndarray, code: int, run: int) -> str:
 
 
 def simulate_batch(scenario: Scenario, initial_poses_WC, trajectories: bool = False,
-                   on_runs_ended=None) -> BatchResult:
+                   on_runs_ended=None, believed=None) -> BatchResult:
     """Run B start poses of a batchable scenario together (see the module docstring).
 
     ``on_runs_ended(count)``, if given, is called whenever the number of runs the judge has
-    ended grows (a progress bar's hook: runs end one by one, long before the batch does)."""
-    loop = build_batched_loop(scenario, initial_poses_WC, log_poses=trajectories)
+    ended grows (a progress bar's hook: runs end one by one, long before the batch does).
+    ``believed``: None, or the B intrinsics the runs' controllers believe (see
+    :func:`build_batched_loop`)."""
+    loop = build_batched_loop(scenario, initial_poses_WC, log_poses=trajectories, believed=believed)
     simulator = Simulator(loop.diagram)
     judge = loop.judge
     judge_context = judge.GetMyContextFromRoot(simulator.get_context())
@@ -239,10 +270,61 @@ def simulate_batch(scenario: Scenario, initial_poses_WC, trajectories: bool = Fa
     return BatchResult(summaries, paths, wall, simulator.get_num_steps_taken())
 
 
+#: The overrides that may differ within a batch (besides the start pose): the intrinsics the
+#: controller believes.
+CALIBRATION_KEYS = tuple(f"sensor.calibration_error.{name}" for name in ("fx_scale", "fy_scale", "cx_offset",
+                                                                         "cy_offset"))
+
+
+def metrics_from_poses(metrics) -> bool:
+    """Whether a run's ``metrics`` callable reads only the camera trajectory (``from_poses``)."""
+    return metrics is None or bool(getattr(metrics, "from_poses", False))
+
+
+class PoseLog:
+    """The rows of a batched run's log that a batch records: ``t`` (K,) s, ``pose_WC`` (K, 7) and
+    ``pose_WO`` (K, 7) pose vectors in W, ``p_OP`` (N, 3) m in O; ``pose_CO`` and ``p_CO`` as
+    :class:`~drake_vs.run_log.RunLog`'s (the same function of the same rows)."""
+
+    def __init__(self, t, pose_WC, pose_WO, p_OP):
+        self.t, self.pose_WC, self.p_OP = t, pose_WC, p_OP
+        self.pose_WO = np.broadcast_to(pose_WO, pose_WC.shape)
+
+    @property
+    def pose_CO(self) -> np.ndarray:
+        return relative_pose_vectors(self.pose_WC, self.pose_WO)
+
+    @property
+    def p_CO(self) -> np.ndarray:
+        return self.pose_CO[:, 4:]
+
+
+@dataclass
+class PoseLoop:
+    """What a pose-only metric may read of a batched run's loop."""
+
+    scenario: Scenario
+    geometry: object
+    intrinsics: object
+    believed_intrinsics: object
+
+
+@dataclass
+class PoseResult:
+    """A batched run's result for a ``from_poses`` metric: ``log`` (:class:`PoseLog`), ``loop``
+    (:class:`PoseLoop`), ``summary`` (the record's summary fields, a dict)."""
+
+    log: PoseLog
+    loop: PoseLoop
+    summary: dict
+
+
 class BatchedExecutor:
     """The sweep engine's executor for batchable runs: runs that share a scenario and overrides
-    (and differ by ``initial_pose_WC``) go into one diagram, in this process; runs that cannot
-    be batched (another scenario kind, a ``metrics`` callable) run one by one here."""
+    (and differ by ``initial_pose_WC`` and the intrinsic calibration error,
+    :data:`CALIBRATION_KEYS`) go into one diagram, in this process; runs that cannot be batched
+    (another scenario kind, a ``metrics`` callable that is not ``from_poses``) run one by one
+    here."""
 
     name = "batched"
     workers = 1
@@ -255,32 +337,86 @@ class BatchedExecutor:
         return "batched diagram (in-process)"
 
     def map_tasks(self, tasks):
-        from drake_vs.studies.worker import _loop_for, execute_run
+        from drake_vs.studies.worker import execute_run
 
+        hook = self.on_runs_ended
         for index, (texts, runs) in enumerate(tasks):
+            done = [0]  # runs of this task ended so far (the engine adds those of the tasks before)
             records: list = [None] * len(runs)
             groups: dict = {}
             for i, run in enumerate(runs):
-                groups.setdefault((run.scenario, repr(sorted(run.all_overrides().items()))), []).append(i)
+                shared = {k: v for k, v in run.all_overrides().items() if k not in CALIBRATION_KEYS}
+                groups.setdefault((run.scenario, repr(sorted(shared.items()))), []).append(i)
             for members in groups.values():
-                first = runs[members[0]]
-                try:
-                    scenario, loop = _loop_for(first.scenario, texts, first.all_overrides())
-                    why = batchable(scenario) or ("a run computes metrics" if any(
-                        runs[i].metrics is not None for i in members) else None)
-                except Exception:
-                    why = "the scenario does not build"
-                if why is not None:
+                batch = _batch_of([runs[i] for i in members], texts)
+                if isinstance(batch, str):  # why not: one by one
                     for i in members:
                         records[i] = execute_run(runs[i], texts)
+                    done[0] += len(members)
                     continue
-                default = pose_vector_from_rigid_transform(loop.geometry.X_WC_initial)
-                poses = np.array([default if runs[i].initial_pose_WC is None else runs[i].initial_pose_WC
-                                  for i in members], dtype=float)
-                result = simulate_batch(scenario, poses, on_runs_ended=self.on_runs_ended)
-                for i, summary in zip(members, result.summaries):
-                    records[i] = _record(runs[i], texts, summary, result.wall_time / len(members))
+                scenario, poses, believed, member_scenarios = batch
+                with_metrics = any(runs[i].metrics is not None for i in members)
+                start = done[0]
+                result = simulate_batch(scenario, poses, trajectories=with_metrics, believed=believed,
+                                        on_runs_ended=None if hook is None else (lambda k, s=start: hook(s + k)))
+                done[0] += len(members)
+                loop_parts = None
+                if with_metrics:
+                    geometry, intrinsics = derive_geometry(scenario), make_intrinsics(scenario)
+                    p_OP, pose_WO = target_points(scenario), pose_vector_from_rigid_transform(geometry.X_WO)
+                    loop_parts = geometry, intrinsics, p_OP, pose_WO
+                for k, (i, summary) in enumerate(zip(members, result.summaries)):
+                    record = _record(runs[i], texts, summary, result.wall_time / len(members))
+                    if runs[i].metrics is not None:
+                        _add_metrics(record, runs[i], summary, result.trajectories[k], member_scenarios[k],
+                                     believed[k], loop_parts)
+                    records[i] = record
             yield index, records
+
+
+def _batch_of(runs, texts):
+    """``(scenario, poses (B, 7), believed (B), scenarios (B))`` of runs that one batch can
+    hold, or why not (a str)."""
+    from drake_vs.studies.worker import _loop_for, _scenario
+
+    first = runs[0]
+    try:
+        scenario, loop = _loop_for(first.scenario, texts, first.all_overrides())
+        why = batchable(scenario)
+        if why is None and not all(metrics_from_poses(run.metrics) for run in runs):
+            why = "a run computes metrics from more than the camera trajectory"
+        if why is not None:
+            return why
+        base = _scenario(first.scenario, texts)
+        scenarios = []
+        for run in runs:
+            overrides = run.all_overrides()
+            member = scenario if overrides == first.all_overrides() else scenario_with(base, **overrides)
+            why = batchable(member)
+            if why is not None:
+                return why
+            scenarios.append(member)
+    except Exception:
+        return "the scenario does not build"
+    default = pose_vector_from_rigid_transform(loop.geometry.X_WC_initial)
+    poses = np.array([default if run.initial_pose_WC is None else run.initial_pose_WC for run in runs], dtype=float)
+    return scenario, poses, [believed_intrinsics(s) for s in scenarios], scenarios
+
+
+def _add_metrics(record: dict, run, summary: dict, trajectory, scenario: Scenario, believed, loop_parts) -> None:
+    """The run's ``from_poses`` metrics as ``metric.<name>`` columns (an error in them is the
+    record's error, as in :func:`~drake_vs.studies.worker.execute_run`)."""
+    geometry, intrinsics, p_OP, pose_WO = loop_parts
+    t, pose_WC = trajectory
+    result = PoseResult(PoseLog(t, pose_WC, pose_WO, p_OP), PoseLoop(scenario, geometry, intrinsics, believed),
+                        summary)
+    try:
+        for name, value in run.metrics(result, run).items():
+            record[f"metric.{name}"] = value
+    except Exception as error:
+        message = str(error).splitlines()[0] if str(error) else ""
+        record.update(verdict="error", reason=f"{type(error).__name__}: {message}"[:500],
+                      error=f"{type(error).__name__}: {message}"[:2000])
 
 
 def _record(run, texts, summary: dict, wall: float) -> dict:
@@ -294,11 +430,12 @@ def _record(run, texts, summary: dict, wall: float) -> dict:
 
 
 def all_batchable(runs) -> bool:
-    """Every run is metrics-free, and every scenario-and-overrides group of them is batchable
+    """Every run is metrics-free or its metrics read only the camera trajectory
+    (:func:`metrics_from_poses`), and every scenario-and-overrides of them is batchable
     (free-camera runs of the sampled IBVS law: see :func:`batchable`)."""
     from drake_vs.scenario import load_scenario, scenario_with
 
-    if not runs or any(run.metrics is not None for run in runs):
+    if not runs or not all(metrics_from_poses(run.metrics) for run in runs):
         return False
     checked: dict = {}
     for run in runs:

@@ -30,8 +30,9 @@ where it ended).  Pose vectors are ``[qw, qx, qy, qz, px, py, pz]``, stacked run
 
 ``BatchedPointCamera`` is B copies of :class:`~drake_vs.systems.point_camera.PointCamera` with
 a constant target pose ``X_WO``: features (2NB, normalized, run after run, each run's points
-interleaved ``x0, y0, x1, ...``; believed intrinsics as in the PointCamera), depths (NB, m)
-and visible (NB, 0/1).
+interleaved ``x0, y0, x1, ...``; believed intrinsics as in the PointCamera: one for every run,
+or one per run, ``K_believed,b^-1 K_true (x, y)``), depths (NB, m) and visible (NB, 0/1).  The
+true camera (what is visible) is the same for every run.
 
 The arithmetic is the single systems' formulas (:mod:`drake_vs.se3`'s scalar kernels applied
 to arrays of B), so a batch follows each single run to rounding.
@@ -146,11 +147,12 @@ class BatchedFreeCamera(LeafSystem):
 
 class BatchedPointCamera(LeafSystem):
     """See the module docstring.  ``p_OP`` (N, 3) in O; ``pose_WO`` the target's constant pose
-    vector; ``batch`` B; intrinsics, ``min_depth``, ``image_margin`` and ``believed_intrinsics``
-    as the PointCamera's."""
+    vector; ``batch`` B; intrinsics, ``min_depth`` and ``image_margin`` as the PointCamera's;
+    ``believed_intrinsics`` as the PointCamera's (None: none), or a sequence of B of them, one
+    per run (an entry None or ``intrinsics`` itself: that run has no calibration error)."""
 
     def __init__(self, p_OP, intrinsics: CameraIntrinsics, pose_WO, batch: int, min_depth=DEFAULT_MIN_DEPTH,
-                 image_margin: float = 0.0, believed_intrinsics: CameraIntrinsics | None = None):
+                 image_margin: float = 0.0, believed_intrinsics=None):
         super().__init__()
         self.p_OP = np.array(p_OP, dtype=float)
         if self.p_OP.ndim != 2 or self.p_OP.shape[1] != 3 or len(self.p_OP) < 1:
@@ -171,10 +173,23 @@ class BatchedPointCamera(LeafSystem):
             "depths", n * self.batch, lambda c, out: out.SetFromVector(self._projection.Eval(c)[1]), deps)
         self.visible_output = self.DeclareVectorOutputPort(
             "visible", n * self.batch, lambda c, out: out.SetFromVector(self._projection.Eval(c)[2]), deps)
-        maps = pixel_maps(intrinsics, self.image_margin, believed_intrinsics)
+        per_run = believed_intrinsics is not None and not isinstance(believed_intrinsics, CameraIntrinsics)
+        maps = pixel_maps(intrinsics, self.image_margin, None if per_run else believed_intrinsics)
         self._K2_T, self._principal_point = maps.K2_T, maps.principal_point
         self._uv_centre, self._uv_inverse_half_size = maps.uv_centre, maps.uv_inverse_half_size
         self._calibration_A_T, self._calibration_b = maps.calibration_A_T, maps.calibration_b
+        #: Per-run calibration: the runs with a believed map (indices), their A^T (R, 2, 2) and b (R, 2).
+        self._calibrated_runs = None
+        if per_run:
+            believed = list(believed_intrinsics)
+            if len(believed) != self.batch:
+                raise ValueError(f"BatchedPointCamera: {len(believed)} believed intrinsics for a batch of {self.batch}")
+            runs = [i for i, k in enumerate(believed) if k is not None and k is not intrinsics]
+            if runs:
+                run_maps = [pixel_maps(intrinsics, self.image_margin, believed[i]) for i in runs]
+                self._calibrated_runs = np.array(runs)
+                self._calibration_A_T = np.stack([m.calibration_A_T for m in run_maps])
+                self._calibration_b = np.stack([m.calibration_b for m in run_maps])
 
     def project(self, poses_WC):
         """``(xy (B, N, 2), Z (B, N), visible (B, N) bool)`` for camera poses (B, 7)."""
@@ -185,7 +200,13 @@ class BatchedPointCamera(LeafSystem):
         xy = p_CP[:, :, :2] / np.where(in_front, Z, self.min_depth)[:, :, None]
         box = np.abs((xy @ self._K2_T + self._principal_point - self._uv_centre) * self._uv_inverse_half_size)
         visible = (box <= 1.0).all(axis=2) & in_front
-        if self.believed_intrinsics is not None:
+        if self._calibrated_runs is not None:  # K_believed,b^-1 K_true (x, y) per run (the PointCamera's product)
+            runs = self._calibrated_runs
+            if len(xy) != self.batch:
+                raise ValueError(f"BatchedPointCamera.project: per-run calibration needs all {self.batch} poses")
+            xy = xy.copy()
+            xy[runs] = np.matmul(xy[runs], self._calibration_A_T) + self._calibration_b[:, None, :]
+        elif self._calibration_A_T is not None:
             xy = xy @ self._calibration_A_T + self._calibration_b
         return xy, Z, visible
 

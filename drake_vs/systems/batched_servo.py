@@ -26,12 +26,13 @@ judge in one system each (see :mod:`drake_vs.systems.batched_camera`).
 
 ``BatchedIbvsController``: the sampled :class:`~drake_vs.systems.ibvs_controller.IbvsController`
 (``v = -lambda L_hat^+ (s - s*)``, every depth mode, plain or damped pseudo-inverse, speed
-limits) for B runs with one goal ``s*`` (2N), ``Z*`` (N).  Discrete state: the held twists
+limits) for B runs with one goal ``s*`` (2N, normalized), ``Z*`` (N, m), or a goal per run
+(``s*`` B x 2N, ``Z*`` B x N: runs whose controllers believe different intrinsics).  Discrete state: the held twists
 (6B, ``[v; w]`` in each camera frame, m/s and rad/s) and condition numbers (B), computed at
 initialization and at every ``k T`` from the features measured then, for the runs still active.
 
 ``BatchedRunJudge``: the :class:`~drake_vs.systems.run_judge.RunJudge`'s visual checks for B
-runs, in its order (non-finite, features lost, camera retreat, converged, local minimum,
+runs (one ``s*`` for all, or one per run), in its order (non-finite, features lost, camera retreat, converged, local minimum,
 singular), at every ``k T``.  Its discrete state per run (see :data:`JUDGE_COLUMNS`) says
 whether the run is still ``active`` (the output the other systems mask with), how it ended
 (:data:`VERDICT_CODES`) and when, and what the reason names (errors, twist, condition, depths,
@@ -65,14 +66,18 @@ def batched_interaction_matrices(xy, Z):
 
 def batched_ibvs_twists(s, Z, s_star, Z_star, p: IbvsParameters, L_star=None):
     """``(twists (B, 6), conditions (B,))`` of :func:`drake_vs.control_law.ibvs_twist` for B
-    measurements ``s`` (B, 2N), ``Z`` (B, N) and one goal.  Rows whose matrix is not finite
-    get NaN twists and conditions (the judge then ends them as non-finite)."""
+    measurements ``s`` (B, 2N), ``Z`` (B, N) and one goal (``s_star`` (2N), ``L_star`` (2N, 6)
+    the interaction matrix at it) or one per run (``s_star`` (B, 2N), ``L_star`` (B, 2N, 6)).
+    Rows whose matrix is not finite get NaN twists and conditions (the judge then ends them as
+    non-finite)."""
     B = len(s)
     xy = s.reshape(B, -1, 2)
     e = s - s_star
     mode = p.depth_mode
+    if L_star is not None:
+        L_star = np.broadcast_to(L_star, (B, s.shape[1], 6))
     if mode is DepthMode.DESIRED:
-        L = np.broadcast_to(L_star, (B,) + L_star.shape)
+        L = L_star
     elif mode is DepthMode.CONSTANT:
         L = batched_interaction_matrices(xy, np.full_like(Z, p.constant_depth))
     else:
@@ -118,10 +123,11 @@ class BatchedIbvsController(LeafSystem):
         if not parameters.sampled:
             raise ValueError("BatchedIbvsController: a sampled law is needed (controller.period > 0)")
         self.num_points, self.batch, self.parameters = n, b, _ = int(num_points), int(batch), parameters
-        self.desired_features = np.asarray(desired_features, dtype=float)
-        self.desired_depths = np.asarray(desired_depths, dtype=float)
-        self._L_star = batched_interaction_matrices(self.desired_features.reshape(1, -1, 2),
-                                                    self.desired_depths[None])[0]
+        self.desired_features, self.desired_depths, self._per_run_goal = _goal(desired_features, desired_depths, n, b)
+        # (2N, 6), or (B, 2N, 6) for a goal per run
+        L_star = batched_interaction_matrices(self.desired_features.reshape(-1, n, 2),
+                                              self.desired_depths.reshape(-1, n))
+        self._L_star = L_star if self._per_run_goal else L_star[0]
         # The compiled single-run law looped over the batch, else batched_ibvs_twists (NumPy's
         # batched SVD).  The compiled loop factorizes with the one-sided Jacobi SVD (about 1e-15
         # from the single runs, 2.5x faster on the 1000-run sweep) or, with lapack_svd, with
@@ -154,8 +160,12 @@ class BatchedIbvsController(LeafSystem):
         n, b = self.num_points, self.batch
         s = self.features_input.Eval(context).reshape(b, 2 * n)[active]
         Z = self.depths_input.Eval(context).reshape(b, n)[active]
-        twists, conditions = batched_ibvs_twists(s, Z, self.desired_features, self.desired_depths, self.parameters,
-                                                 self._L_star)
+        if self._per_run_goal:
+            s_star = self.desired_features.reshape(b, 2 * n)[active]
+            Z_star, L_star = self.desired_depths.reshape(b, n)[active], self._L_star[active]
+        else:
+            s_star, Z_star, L_star = self.desired_features, self.desired_depths, self._L_star
+        twists, conditions = batched_ibvs_twists(s, Z, s_star, Z_star, self.parameters, L_star)
         twist_state = discrete_state.get_mutable_vector(self._twist_state)
         all_twists = twist_state.get_value().reshape(b, 6).copy()
         all_twists[active] = twists
@@ -164,6 +174,23 @@ class BatchedIbvsController(LeafSystem):
         all_conditions = condition_state.get_value().copy()
         all_conditions[active] = conditions
         condition_state.SetFromVector(all_conditions)
+
+
+def _goal(desired_features, desired_depths, n: int, b: int):
+    """``(s* flat, Z* flat, per_run)``: one goal (s* 2N, Z* N) for every run, or, when either is
+    given as a 2-D array, one per run (B x 2N and B x N; a 1-D one is repeated for every run)."""
+    s_star = np.asarray(desired_features, dtype=float)
+    Z_star = np.asarray(desired_depths, dtype=float)
+    per_run = s_star.ndim == 2 or Z_star.ndim == 2
+    try:
+        if not per_run:
+            return s_star.reshape(2 * n), Z_star.reshape(n), False
+        s_star = np.broadcast_to(s_star.reshape(-1, 2 * n), (b, 2 * n))
+        Z_star = np.broadcast_to(Z_star.reshape(-1, n), (b, n))
+    except ValueError:
+        raise ValueError(f"a batch's goal: s* must be 2N = {2 * n} or B x 2N = {b} x {2 * n}, Z* N = {n} or "
+                         f"B x N, got shapes {s_star.shape} and {Z_star.shape}") from None
+    return np.ascontiguousarray(s_star).reshape(-1), np.ascontiguousarray(Z_star).reshape(-1), True
 
 
 #: How a batched run ended (0: still running; a run still running at the end timed out).
@@ -186,7 +213,9 @@ class BatchedRunJudge(LeafSystem):
         if not rules.stop_on_loss:
             raise ValueError("BatchedRunJudge: simulation.on_feature_loss 'continue' is not batched")
         self.num_points, self.batch, self.rules = n, b, _ = int(num_points), int(batch), rules
-        self.desired_features = np.asarray(desired_features, dtype=float)
+        s_star, _, per_run = _goal(desired_features, np.zeros(n), n, b)
+        #: s*: (2N,) for every run, or (B, 2N) one per run
+        self.desired_features = s_star.reshape(b, 2 * n) if per_run else s_star
         self.depth_limits = np.asarray(depth_limits, dtype=float).reshape(b)
         self._factor2 = (LOCAL_MINIMUM_RATIO * rules.gain) ** 2
         self.width = len(JUDGE_COLUMNS) + 2 * n
@@ -228,7 +257,7 @@ class BatchedRunJudge(LeafSystem):
         twist = self.camera_twist_input.Eval(context).reshape(b, 6)[active]
         visible = self.visible_input.Eval(context).reshape(b, n)[active]
         condition = self.interaction_condition_input.Eval(context)[active]
-        e = s - self.desired_features
+        e = s - (self.desired_features[active] if self.desired_features.ndim == 2 else self.desired_features)
         error2 = np.einsum("bi,bi->b", e, e)
         twist2 = np.einsum("bi,bi->b", twist, twist)
         finite_Z = np.isfinite(Z)

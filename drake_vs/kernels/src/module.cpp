@@ -129,9 +129,10 @@ class IbvsLaw {
   }
 
   // The law on B runs at once (the batched free camera): rows b with active[b] > 0.5 of s (B x 2N),
-  // Z (B x N) against one goal, written into twists_out (B x 6) and conditions_out (B), each row the
-  // single-run law's result bit for bit; a row whose matrix or error is not finite gets NaN twist
-  // and condition.  Inactive rows are left as they are.
+  // Z (B x N) against one goal (s_star 2N, Z_star N) or a goal per run (B x 2N, B x N), written
+  // into twists_out (B x 6) and conditions_out (B), each row the single-run law's result bit for
+  // bit; a row whose matrix or error is not finite gets NaN twist and condition.  Inactive rows
+  // are left as they are.
   void batch_update(const Array& s, const Array& Z, const Array& s_star, const Array& Z_star, const Array& active,
                     py::array_t<double> twists_out, py::array_t<double> conditions_out, bool jacobi) const {
     k::IbvsLawParameters p = p_;
@@ -140,14 +141,18 @@ class IbvsLaw {
     const double* a = active.data();
     const double* sd = vector_data(s, B * 2 * n_, "IbvsLaw.batch_update: s");
     const double* zd = vector_data(Z, B * n_, "IbvsLaw.batch_update: Z");
-    const double* ss = vector_data(s_star, 2 * n_, "IbvsLaw.batch_update: s_star");
-    const double* zs = vector_data(Z_star, n_, "IbvsLaw.batch_update: Z_star");
+    const py::ssize_t s_stride = s_star.size() == B * 2 * n_ && B > 1 ? 2 * n_ : 0;
+    const py::ssize_t z_stride = Z_star.size() == B * n_ && B > 1 ? n_ : 0;
+    const double* ss0 = vector_data(s_star, s_stride ? B * 2 * n_ : 2 * n_, "IbvsLaw.batch_update: s_star");
+    const double* zs0 = vector_data(Z_star, z_stride ? B * n_ : n_, "IbvsLaw.batch_update: Z_star");
     double* twists = writable_data(twists_out, B * 6, "IbvsLaw.batch_update: twists_out");
     double* conditions = writable_data(conditions_out, B, "IbvsLaw.batch_update: conditions_out");
     const double nan = std::numeric_limits<double>::quiet_NaN();
     for (py::ssize_t b = 0; b < B; ++b) {
       if (!(a[b] > 0.5)) continue;
       const double* sb = sd + b * 2 * n_;
+      const double* ss = ss0 + b * s_stride;
+      const double* zs = zs0 + b * z_stride;
       double* twist = twists + 6 * b;
       bool finite = true;
       for (int i = 0; i < 2 * n_; ++i) finite = finite && std::isfinite(sb[i] - ss[i]);
