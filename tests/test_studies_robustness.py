@@ -163,3 +163,31 @@ def test_cli_refuses_extrinsic_errors_off_eye_to_hand_and_writes_the_extrinsic_b
     assert csv_lines[0].startswith("law,block,error_percent,extrinsic_deg,trials,converged_rate")
     assert csv_lines[0].endswith(",failed,base_offset_mm") and len(csv_lines) == 5
     assert (out / "robustness.png").stat().st_size > 20_000
+
+
+def test_the_batched_ibvs_block_gives_the_per_run_study():
+    """The ibvs runs batched (the default) and one by one (``batch=False``): the same records and
+    summary rows (timings aside), to 1e-9; the other laws go to the executor either way."""
+    import math
+
+    from drake_vs.studies import comparable
+
+    args = (SHORT, ["ibvs", "pbvs"], [0, 10, 40], 3, 2)
+    batched = run_robustness(*args, executor=LocalPool(1), progress=False)
+    alone = run_robustness(*args, executor=LocalPool(1), progress=False, batch=False)
+    assert batched.executor == "ibvs: batched diagram (in-process); pbvs: in-process"
+    assert alone.executor == "ibvs, pbvs: in-process"
+    ibvs = [r for r in batched.records if r["param.law"] == "ibvs" and r["param.error_percent"] > 0]
+    assert len(ibvs) == 6 and all(r["worker"].endswith(":batched") for r in ibvs)
+
+    def close(a, b):
+        if isinstance(a, float) and isinstance(b, float):
+            return (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=1e-9, abs=1e-9)
+        return a == b
+
+    for a, b in zip(batched.records, alone.records):
+        a, b = comparable(a), comparable(b)
+        assert a.keys() == b.keys() and all(close(a[k], b[k]) for k in a), a["key"]
+    for a, b in zip(batched.rows, alone.rows):
+        assert a.keys() == b.keys() and all(close(a[k], b[k]) for k in a), a
+    assert len({r["verdict"] for r in ibvs}) >= 2

@@ -128,6 +128,9 @@ def add_study_parsers(sub) -> None:
                    help="override simulation.duration of every run")
     r.add_argument("--out", type=Path, default=None, help="results folder (default: results/<scenario>/robustness)")
     add_executor_arguments(r)
+    r.add_argument("--no-batch", action="store_true",
+                   help="run every run on the executor, one by one (default: the runs of a law the batched "
+                        "free-camera diagram holds, e.g. ibvs, run as one batch in this process)")
     r.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
 
@@ -152,7 +155,7 @@ def study_command(args) -> int:
     errors = args.errors if args.errors is not None else [] if args.extrinsic_errors else DEFAULT_ERRORS_PERCENT
     study = run_robustness(scenario, args.laws or DEFAULT_LAWS, errors, args.trials, args.seed, executor_from(args),
                            progress=not args.quiet, laws_requested=args.laws is not None,
-                           extrinsic_deg=args.extrinsic_errors)
+                           extrinsic_deg=args.extrinsic_errors, batch=not args.no_batch)
     written = write_robustness(study, out)
     print(robustness_markdown(study))
     print(f"wrote      {', '.join(str(p) for p in written)}")

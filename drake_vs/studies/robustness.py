@@ -38,11 +38,17 @@ blocks share the nominal runs.
 
 The laws are ``controller.law`` values (an override per run): a law the scenario schema does not
 know is refused before any run.
+
+**Execution.**  The nominal runs run first, in this process.  The other runs are grouped per law:
+a group the batched free-camera diagram can hold (the sampled IBVS law on a free camera:
+:func:`~drake_vs.studies.batched.all_batchable`; its runs differ only in their calibration
+error) runs as one batch in this process, the others on the executor given (by default a
+local pool on all cores).  The metrics read only the camera trajectory
+(:class:`TrajectoryMetrics`), so either path gives the same records (to ~1e-12).
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -160,6 +166,20 @@ def trajectory_metrics(result, run, nominal=None) -> dict:
     return out
 
 
+@dataclass(frozen=True, eq=False)
+class TrajectoryMetrics:
+    """A run's metrics (:func:`trajectory_metrics`) against its law's nominal run (``t`` (K,) s,
+    ``p_CO`` (K, 3) m).  They read only the camera trajectory and the loop's geometry
+    (``from_poses``), so a batched executor computes them from the trajectory it records."""
+
+    nominal_t: np.ndarray
+    nominal_p_CO: np.ndarray
+    from_poses = True
+
+    def __call__(self, result, run) -> dict:
+        return trajectory_metrics(result, run, nominal=(self.nominal_t, self.nominal_p_CO))
+
+
 def base_offset(scenario: Scenario, pose_CO) -> float:
     """|X_WC_believed p_CO - X_WC p_CO| (m): the object's position in the world (base) frame as
     the controller computes it from the camera (the true ``p_CO``), against the true one
@@ -214,8 +234,7 @@ class RobustnessStudy:
         runs = []
         for law in self.laws:
             nominal = self.nominal[law]
-            metrics = functools.partial(trajectory_metrics, nominal=(np.asarray(nominal["trajectory_t"]),
-                                                                     np.asarray(nominal["trajectory_p_CO"])))
+            metrics = TrajectoryMetrics(np.asarray(nominal["trajectory_t"]), np.asarray(nominal["trajectory_p_CO"]))
             for eps_percent in self.errors_percent:
                 if eps_percent == 0:
                     continue
@@ -270,10 +289,12 @@ class RobustnessStudy:
 
 
 def run_robustness(scenario: Scenario, laws, errors_percent, trials: int, seed: int, executor=None, progress=True,
-                   laws_requested: bool = False, extrinsic_deg=None) -> RobustnessStudy:
-    """Run the study (nominal runs first, in this process; then the rest on ``executor``).
-    ``errors_percent``: the intrinsic levels (empty: no intrinsic block, with
-    ``extrinsic_deg``); ``extrinsic_deg``: the extrinsic levels (degrees; eye-to-hand only)."""
+                   laws_requested: bool = False, extrinsic_deg=None, batch: bool = True) -> RobustnessStudy:
+    """Run the study (nominal runs first, in this process; then the rest: see the module
+    docstring).  ``errors_percent``: the intrinsic levels (empty: no intrinsic block, with
+    ``extrinsic_deg``); ``extrinsic_deg``: the extrinsic levels (degrees; eye-to-hand only);
+    ``executor``: where the runs that are not batched go (None: a local pool on all cores);
+    ``batch``: False runs every law's runs on ``executor`` (the per-run path)."""
     from drake_vs.studies import LocalPool, run_sweep
 
     extrinsic = sorted(set(float(e) for e in (extrinsic_deg or ())))
@@ -298,13 +319,39 @@ def run_robustness(scenario: Scenario, laws, errors_percent, trials: int, seed: 
             raise ScenarioError(f"{scenario.source}: the nominal run of law {law} failed: {record['error']}")
         study.nominal[law] = {name: record.pop(f"metric.{name}")
                               for name in ("trajectory_t", "trajectory_p_CO", "features_px")}
-    outcome = run_sweep(study.runs(), executor if executor is not None else LocalPool(), progress=progress,
-                        desc="robustness")
-    study.records = list(nominal.records) + outcome.records
-    study.wall_time = nominal.wall_time + outcome.wall_time
-    study.executor = outcome.executor
+    records, wall, executors = _run_per_law(study.runs(), executor, progress, batch)
+    study.records = list(nominal.records) + records
+    study.wall_time = nominal.wall_time + wall
+    study.executor = executors
     study.summarize()
     return study
+
+
+def _run_per_law(runs: list[Run], executor, progress: bool, batch: bool) -> tuple[list[dict], float, str]:
+    """``(records in run order, wall time (s), where they ran)``: each law's runs batched when
+    the batched diagram holds them (``batch``), the others together on ``executor``."""
+    from drake_vs.studies import LocalPool, run_sweep
+    from drake_vs.studies.batched import BatchedExecutor, all_batchable
+
+    by_law: dict = {}
+    for i, run in enumerate(runs):
+        by_law.setdefault(run.params["law"], []).append(i)
+    batched = [law for law, members in by_law.items() if batch and all_batchable([runs[i] for i in members])]
+    groups = [([i for law in batched for i in by_law[law]], BatchedExecutor(), batched)]
+    rest = [law for law in by_law if law not in batched]
+    groups.append(([i for law in rest for i in by_law[law]], executor if executor is not None else LocalPool(), rest))
+    records: list = [None] * len(runs)
+    wall, where = 0.0, []
+    for members, group_executor, laws in groups:
+        if not members:
+            continue
+        outcome = run_sweep([runs[i] for i in members], group_executor, progress=progress,
+                            desc=f"robustness {','.join(laws)}")
+        for i, record in zip(members, outcome.records):
+            records[i] = record
+        wall += outcome.wall_time
+        where.append(f"{', '.join(laws)}: {outcome.executor}")
+    return records, wall, "; ".join(where)
 
 
 # ----------------------------------------------------------------------- outputs
