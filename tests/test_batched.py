@@ -410,3 +410,46 @@ def test_the_engine_batches_runs_that_differ_in_calibration_and_gets_the_pool_re
         for name in ("final_error_norm", "final_translation_error", "final_rotation_error"):
             assert a.pop(name) == pytest.approx(b.pop(name), abs=1e-9)
         assert a == b
+
+
+@pytest.mark.parametrize("law", ["pbvs", "hybrid"])
+def test_a_batch_of_a_pose_law_agrees_with_the_single_runs(law):
+    """pbvs and hybrid with the estimated pose: runs of calibration errors (the study's) and of
+    region starts in one batch, each its single run (verdict, reason, steps, sample times; camera
+    poses to 1e-9)."""
+    from drake_vs.scenario import believed_intrinsics
+    from drake_vs.studies.robustness import calibration_overrides, trial_signs
+
+    scenario = scenario_with(TUTORIAL, **{"controller.law": law, "simulation.duration": 8.0,
+                                          "simulation.stop_tolerance": 1e-2})
+    assert batchable(scenario) is None
+    scenarios = [scenario_with(scenario, **calibration_overrides(scenario, eps, signs))
+                 for eps in (0.05, 0.4) for signs in trial_signs(3, seed=0)]
+    start = simulate(scenario).log.pose_WC[0]
+    poses = np.vstack([np.tile(start, (len(scenarios), 1)), _region_starts(3, seed=1)])
+    scenarios += [scenario] * 3
+    batch = simulate_batch(scenario, poses, trajectories=True, believed=[believed_intrinsics(s) for s in scenarios])
+    verdicts = []
+    for member, pose, summary, (t, path) in zip(scenarios, poses, batch.summaries, batch.trajectories):
+        single = simulate(member, initial_pose_WC=pose)
+        s = single.summary
+        assert (summary["verdict"], summary["reason"], summary["final_time"], summary["integrator_steps"]) == \
+            (s.verdict, s.reason, s.final_time, s.integrator_steps)
+        np.testing.assert_array_equal(t, single.log.t)
+        np.testing.assert_allclose(path, single.log.pose_WC, atol=1e-9, rtol=0)
+        for name in ("final_error_norm", "final_translation_error", "final_rotation_error"):
+            assert summary[name] == pytest.approx(getattr(s, name), abs=1e-9)
+        for name in ("time_error_below_1e_3", "time_error_below_1e_6"):
+            assert summary[name] == getattr(s, name)
+        verdicts.append(s.verdict)
+    assert len(set(verdicts)) >= 2
+
+
+def test_pose_laws_that_are_not_batched_say_why():
+    pbvs = scenario_with(TUTORIAL, **{"controller.law": "pbvs"})
+    assert batchable(scenario_with(pbvs, **{"controller.pose_source": "true"})) == \
+        "its pose law uses the true pose (controller.pose_source: true)"
+    assert batchable(scenario_with(pbvs, **{"controller.depth": "desired"})) == "its pose law's depth mode is desired"
+    assert batchable(scenario_with(pbvs, **{"controller.pbvs_translation": "target_in_camera"})) == \
+        "its pbvs translation is target_in_camera"
+    assert batchable(scenario_with(TUTORIAL, **{"controller.law": "partitioned"})) == "its law is partitioned"

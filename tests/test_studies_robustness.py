@@ -165,9 +165,9 @@ def test_cli_refuses_extrinsic_errors_off_eye_to_hand_and_writes_the_extrinsic_b
     assert (out / "robustness.png").stat().st_size > 20_000
 
 
-def test_the_batched_ibvs_block_gives_the_per_run_study():
-    """The ibvs runs batched (the default) and one by one (``batch=False``): the same records and
-    summary rows (timings aside), to 1e-9; the other laws go to the executor either way."""
+def test_the_batched_study_gives_the_per_run_study():
+    """Every law's runs batched (the default: ibvs, and pbvs with its pose estimate) and one by
+    one (``batch=False``): the same records and summary rows (timings aside), to 1e-9."""
     import math
 
     from drake_vs.studies import comparable
@@ -175,10 +175,10 @@ def test_the_batched_ibvs_block_gives_the_per_run_study():
     args = (SHORT, ["ibvs", "pbvs"], [0, 10, 40], 3, 2)
     batched = run_robustness(*args, executor=LocalPool(1), progress=False)
     alone = run_robustness(*args, executor=LocalPool(1), progress=False, batch=False)
-    assert batched.executor == "ibvs: batched diagram (in-process); pbvs: in-process"
+    assert batched.executor == "ibvs, pbvs: batched diagram (in-process)"
     assert alone.executor == "ibvs, pbvs: in-process"
     ibvs = [r for r in batched.records if r["param.law"] == "ibvs" and r["param.error_percent"] > 0]
-    assert len(ibvs) == 6 and all(r["worker"].endswith(":batched") for r in ibvs)
+    assert len(ibvs) == 6 and all(r["worker"].endswith(":batched") for r in batched.records[2:])
 
     def close(a, b):
         if isinstance(a, float) and isinstance(b, float):

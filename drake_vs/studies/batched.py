@@ -18,8 +18,16 @@ every run has ended, or at the single run's end time.
 :func:`simulate_batch` gives one summary per run (the verdict and reason the single run would
 give, its final errors and times) and optionally the camera trajectories; :class:`BatchedExecutor`
 is the sweep engine's executor for such runs.  :func:`batchable` says whether a scenario can be
-batched: a free camera with an ideal sensor, the sampled IBVS law, the exact hold, a still
-target, and features lost ending the run (``on_feature_loss: stop``).
+batched: a free camera with an ideal sensor, a sampled law (IBVS, or pbvs / hybrid in their
+closed form with the estimated pose: :func:`~drake_vs.systems.batched_pose_servo.pose_law_batchable`),
+the exact hold, a still target, and features lost ending the run (``on_feature_loss: stop``).
+
+The pose laws' batch (:class:`~drake_vs.systems.batched_pose_servo.BatchedPoseServo`) puts the
+pose estimate and the law in one system whose ``law_error`` and ``pose_valid`` the judge also
+reads (the single loop's PoseEstimator, ServoController and RunJudge with ``law_error``)::
+
+    BatchedPointCamera ─features, visible─► BatchedPoseServo ─camera_twist─► BatchedFreeCamera
+                                                  └─ interaction_condition, law_error, pose_valid ─► BatchedRunJudge
 
 **Calibration errors.**  Runs that differ in ``sensor.calibration_error`` (fx_scale, fy_scale,
 cx_offset, cy_offset) share a batch: as in the single-run loop, the camera projects with the
@@ -46,7 +54,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
-from drake_vs.loops.parts import desired_measurement
+from drake_vs.loops.parts import desired_measurement, desired_pose_vector
 from drake_vs.projection import DEFAULT_MIN_DEPTH
 from drake_vs.scenario import (
     Scenario,
@@ -55,15 +63,19 @@ from drake_vs.scenario import (
     ibvs_parameters,
     make_intrinsics,
     scenario_with,
+    servo_parameters,
     target_points,
 )
 from drake_vs.se3 import pose_vector_from_rigid_transform, relative_pose_vectors, rotation_angle_between
 from drake_vs.systems.batched_camera import BatchedFreeCamera, BatchedPointCamera
+from drake_vs.systems.batched_pose_servo import BatchedPoseServo, pose_law_batchable
 from drake_vs.systems.batched_servo import (
     JUDGE_COLUMNS,
+    LAW_NON_FINITE,
     LOCAL_MINIMUM_RATIO,
     LOST,
     NON_FINITE,
+    POSE_INVALID,
     RETREAT,
     SINGULAR,
     SINGULAR_CONDITION,
@@ -80,10 +92,12 @@ MAX_BATCH = 4096
 def batchable(scenario: Scenario) -> str | None:
     """None when the scenario's runs can be batched, else why not."""
     sim, controller = scenario.simulation, scenario.controller
+    law = getattr(controller, "law", "ibvs")
     checks = (
         (scenario.robot is None, "it has a robot"),
         (scenario.sensor.kind == "ideal", f"its sensor is {scenario.sensor.kind}"),
-        (getattr(controller, "law", "ibvs") == "ibvs", f"its law is {getattr(controller, 'law', '?')}"),
+        (law in ("ibvs", "pbvs", "hybrid"), f"its law is {law}"),
+        (law == "ibvs" or not controller.true_pose, "its pose law uses the true pose (controller.pose_source: true)"),
         (controller.period > 0, "its law is continuous (controller.period 0)"),
         (sim.camera_motion == "exact_hold", f"its camera motion is {sim.camera_motion}"),
         (scenario.target.twist is None, "its target moves"),
@@ -92,7 +106,7 @@ def batchable(scenario: Scenario) -> str | None:
     for ok, why in checks:
         if not ok:
             return why
-    return None
+    return None if law == "ibvs" else pose_law_batchable(servo_parameters(scenario))
 
 
 @dataclass
@@ -103,7 +117,7 @@ class BatchedLoop:
     diagram: object
     camera: BatchedFreeCamera
     point_camera: BatchedPointCamera
-    controller: BatchedIbvsController
+    controller: BatchedIbvsController | BatchedPoseServo
     judge: BatchedRunJudge
     pose_log: object | None
     desired_pose_CO: np.ndarray
@@ -125,10 +139,13 @@ def build_batched_loop(scenario: Scenario, initial_poses_WC, log_poses: bool = F
     intrinsics = make_intrinsics(scenario)
     geometry = derive_geometry(scenario)
     p_OP = target_points(scenario)
-    parameters = ibvs_parameters(scenario)
+    pose_law = scenario.controller.law != "ibvs"
+    parameters = servo_parameters(scenario) if pose_law else ibvs_parameters(scenario)
     sim = scenario.simulation
     B, n, T = len(poses), len(p_OP), parameters.period
     pose_WO = pose_vector_from_rigid_transform(geometry.X_WO)
+    if believed is None and pose_law:
+        believed = [believed_intrinsics(scenario)] * B
     if believed is None:
         believed = believed_intrinsics(scenario)
         s_star, Z_star = desired_measurement(geometry, p_OP, intrinsics, believed)
@@ -145,15 +162,26 @@ def build_batched_loop(scenario: Scenario, initial_poses_WC, log_poses: bool = F
     camera = builder.AddNamedSystem("batched_free_camera", BatchedFreeCamera(poses, T))
     point_camera = builder.AddNamedSystem("batched_point_camera", BatchedPointCamera(
         p_OP, intrinsics, pose_WO, B, image_margin=sim.image_margin, believed_intrinsics=believed_map))
-    controller = builder.AddNamedSystem("batched_ibvs_controller", BatchedIbvsController(n, B, parameters, s_star, Z_star))
+    if pose_law:  # each run's desired pose: the estimate from the desired image through its belief
+        desired = [desired_pose_vector(scenario, geometry, p_OP, intrinsics, k) for k in believed]
+        controller = builder.AddNamedSystem("batched_pose_servo", BatchedPoseServo(p_OP, believed, desired, parameters))
+    else:
+        controller = builder.AddNamedSystem("batched_ibvs_controller",
+                                            BatchedIbvsController(n, B, parameters, s_star, Z_star))
     _, Z0, _ = point_camera.project(camera.initial_poses_WC)
     limits = sim.max_depth_ratio * np.maximum(Z0.max(axis=1), Z_star.max())
     rules = JudgeRules(tolerance=sim.stop_tolerance, stop_on_loss=True, gain=scenario.controller.gain,
-                       local_minimum=True, min_depth=DEFAULT_MIN_DEPTH)
-    judge = builder.AddNamedSystem("batched_run_judge", BatchedRunJudge(n, B, rules, s_star, limits, T))
+                       local_minimum=not pose_law, min_depth=DEFAULT_MIN_DEPTH)
+    judge = builder.AddNamedSystem("batched_run_judge", BatchedRunJudge(n, B, rules, s_star, limits, T,
+                                                                        pose_law=pose_law))
     builder.Connect(camera.camera_pose_output, point_camera.camera_pose_input)
     builder.Connect(point_camera.features_output, controller.features_input)
-    builder.Connect(point_camera.depths_output, controller.depths_input)
+    if pose_law:
+        builder.Connect(point_camera.visible_output, controller.visible_input)
+        builder.Connect(controller.law_error_output, judge.law_error_input)
+        builder.Connect(controller.pose_valid_output, judge.pose_valid_input)
+    else:
+        builder.Connect(point_camera.depths_output, controller.depths_input)
     for port in ("features", "depths", "visible"):
         builder.Connect(point_camera.GetOutputPort(port), judge.GetInputPort(port))
     builder.Connect(controller.camera_twist_output, judge.camera_twist_input)
@@ -181,7 +209,7 @@ class BatchResult:
     steps: int
 
 
-def _reasons(loop: BatchedLoop, table: np.ndarray, code: int, run: int) -> str:
+def _reasons(loop: BatchedLoop, table: np.ndarray, code: int, run: int, final_WC=None) -> str:
     rules, c, n = loop.judge.rules, loop.judge.col, loop.point_camera.num_points
     row = table[run]
     k = len(JUDGE_COLUMNS)
@@ -189,6 +217,15 @@ def _reasons(loop: BatchedLoop, table: np.ndarray, code: int, run: int) -> str:
     error, twist = float(np.sqrt(row[c["error2"]])), float(np.sqrt(row[c["twist2"]]))
     if code == NON_FINITE:
         return "a feature, depth or twist became non-finite (NaN or inf)"
+    if code == POSE_INVALID:  # the estimator's words, from the pose the run ended at
+        xy, _, seen = loop.point_camera.project(final_WC)
+        why = loop.controller.estimate_reason(run, xy.reshape(len(xy), -1), seen.astype(float))
+        return f"the pose estimate is invalid: {why}"
+    if code == LAW_NON_FINITE:
+        return "the law's error became non-finite (NaN or inf)"
+    if VERDICT_CODES[code] == "converged" and loop.judge.pose_law:
+        return (f"the law's error ||e|| = {np.sqrt(row[c['law_error2']]):.3g} < tolerance {rules.tolerance:.3g} "
+                f"(||s - s*|| = {error:.3g})")
     if code == LOST:
         lost = np.flatnonzero(visible < 0.5)
         where = ", ".join(f"point {i} ({'behind the camera, Z = %.3g m' % Z[i] if Z[i] <= rules.min_depth else 'outside the image'})"
@@ -252,7 +289,8 @@ def simulate_batch(scenario: Scenario, initial_poses_WC, trajectories: bool = Fa
                       f"above the tolerance {sim.stop_tolerance:.3g}")
             final_time = loop.end_time
         else:
-            verdict, reason, final_time = VERDICT_CODES[code], _reasons(loop, table, code, b), float(row[c["stop_time"]])
+            verdict, reason = VERDICT_CODES[code], _reasons(loop, table, code, b, final_WC)
+            final_time = float(row[c["stop_time"]])
         final = final_CO[b]
         below3, below6 = row[c["time_below_1e_3"]], row[c["time_below_1e_6"]]
         summaries.append(dict(

@@ -40,10 +40,10 @@ The laws are ``controller.law`` values (an override per run): a law the scenario
 know is refused before any run.
 
 **Execution.**  The nominal runs run first, in this process.  The other runs are grouped per law:
-a group the batched free-camera diagram can hold (the sampled IBVS law on a free camera:
+a group the batched free-camera diagram can hold (a free camera with ibvs, pbvs or hybrid:
 :func:`~drake_vs.studies.batched.all_batchable`; its runs differ only in their calibration
-error) runs as one batch in this process, the others on the executor given (by default a
-local pool on all cores).  The metrics read only the camera trajectory
+error) runs as one batch in this process, the others (arms) on the executor given (by default
+a local pool on all cores).  The metrics read only the camera trajectory
 (:class:`TrajectoryMetrics`), so either path gives the same records (to ~1e-12).
 """
 

@@ -21,6 +21,8 @@ judge in one system each (see :mod:`drake_vs.systems.batched_camera`).
     - visible
     - camera_twist
     - interaction_condition
+    - law_error (pose laws)
+    - pose_valid (pose laws)
     output_ports:
     - active
 
@@ -195,20 +197,25 @@ def _goal(desired_features, desired_depths, n: int, b: int):
 
 #: How a batched run ended (0: still running; a run still running at the end timed out).
 VERDICT_CODES = {1: "diverged", 2: "features_lost", 3: "diverged", 4: "converged", 5: "local_minimum",
-                 6: "singular"}
-NON_FINITE, LOST, RETREAT, CONVERGED, LOCAL_MINIMUM, SINGULAR = range(1, 7)
+                 6: "singular", 7: "pose_invalid", 8: "diverged"}
+NON_FINITE, LOST, RETREAT, CONVERGED, LOCAL_MINIMUM, SINGULAR, POSE_INVALID, LAW_NON_FINITE = range(1, 9)
 #: The judge's state columns per run (then the N depths and the N visibility flags of the sample
-#: that ended it).
+#: that ended it).  ``law_error2``: a pose law's ||e||^2 (0 for ibvs).
 JUDGE_COLUMNS = ("active", "code", "stop_time", "rows", "last_error_norm", "time_below_1e_3", "time_below_1e_6",
-                 "error2", "twist2", "condition")
+                 "error2", "twist2", "condition", "law_error2")
 
 
 class BatchedRunJudge(LeafSystem):
     """See the module docstring.  ``rules`` as the RunJudge's (``stop_on_loss`` must be True: a
     batch stops a run at its first lost feature); ``depth_limits`` (B,) the camera-retreat bound
-    of each run (m); ``period`` T (s)."""
+    of each run (m); ``period`` T (s); ``pose_law``: the judge of a pose-based law (pbvs,
+    hybrid) with an estimated pose, which also has the inputs ``law_error`` (6B, the law's
+    error e) and ``pose_valid`` (B) and checks, as the RunJudge with ``law_error`` and a pose,
+    after the camera retreat: an invalid pose, a non-finite law error, and convergence on
+    ``||e||`` (while the law acts: a finite condition) instead of ``||s - s*||``."""
 
-    def __init__(self, num_points: int, batch: int, rules: JudgeRules, desired_features, depth_limits, period: float):
+    def __init__(self, num_points: int, batch: int, rules: JudgeRules, desired_features, depth_limits, period: float,
+                 pose_law: bool = False):
         super().__init__()
         if not rules.stop_on_loss:
             raise ValueError("BatchedRunJudge: simulation.on_feature_loss 'continue' is not batched")
@@ -228,6 +235,11 @@ class BatchedRunJudge(LeafSystem):
         self.visible_input = self.DeclareVectorInputPort("visible", n * b)
         self.camera_twist_input = self.DeclareVectorInputPort("camera_twist", 6 * b)
         self.interaction_condition_input = self.DeclareVectorInputPort("interaction_condition", b)
+        self.pose_law = bool(pose_law)
+        self.law_error_input = self.pose_valid_input = None
+        if self.pose_law:
+            self.law_error_input = self.DeclareVectorInputPort("law_error", 6 * b)
+            self.pose_valid_input = self.DeclareVectorInputPort("pose_valid", b)
         self._state = self.DeclareDiscreteState(initial.reshape(-1))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._judge)
         self.active_output = self.DeclareVectorOutputPort(
@@ -284,7 +296,15 @@ class BatchedRunJudge(LeafSystem):
         decide(~np.isfinite(error2 + twist2 + depth_max), NON_FINITE)
         decide(visible.min(axis=1) < 0.5, LOST)
         decide(depth_max > self.depth_limits[active], RETREAT)
-        decide(error2 < rules.tolerance * rules.tolerance, CONVERGED)
+        if self.pose_law:
+            law_error = self.law_error_input.Eval(context).reshape(b, 6)[active]
+            law_error2 = np.einsum("bi,bi->b", law_error, law_error)
+            decide(self.pose_valid_input.Eval(context)[active] < 0.5, POSE_INVALID)
+            decide(~np.isfinite(law_error2), LAW_NON_FINITE)
+            decide(np.isfinite(condition) & (law_error2 < rules.tolerance * rules.tolerance), CONVERGED)
+            rows[:, c["law_error2"]] = law_error2
+        else:
+            decide(error2 < rules.tolerance * rules.tolerance, CONVERGED)
         if rules.local_minimum:
             decide(twist2 < self._factor2 * error2, LOCAL_MINIMUM)
         decide(~(condition < SINGULAR_CONDITION), SINGULAR)
