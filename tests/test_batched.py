@@ -453,3 +453,40 @@ def test_pose_laws_that_are_not_batched_say_why():
     assert batchable(scenario_with(pbvs, **{"controller.pbvs_translation": "target_in_camera"})) == \
         "its pbvs translation is target_in_camera"
     assert batchable(scenario_with(TUTORIAL, **{"controller.law": "partitioned"})) == "its law is partitioned"
+
+
+def test_the_batched_linear_pose_starts_are_the_single_ones(rng):
+    """The four-point homography starts on arrays against the single homography_pose (to
+    rounding), their nearest rotations against the SVD's, and the hybrid condition bound."""
+    from drake_vs.pose import PoseTarget
+    from drake_vs.pose.linear import homography_pose_python, nearest_rotation
+    from drake_vs.se3 import rotation_matrix_from_quaternion
+    from drake_vs.systems.batched_pose_servo import _condition_bounds, homography_starts, nearest_rotations
+
+    geometry = PoseTarget(P_OP).geometry(None)
+    B = 40
+    poses = _random_poses(rng, B)
+    R = rotation_matrix_from_quaternion(poses[:, :4])
+    p_CP = np.einsum("bij,nj->bni", R, P_OP) + np.array([0.0, 0.0, 0.9]) + rng.normal(scale=0.1, size=(B, 1, 3))
+    xy = p_CP[:, :, :2] / p_CP[:, :, 2:] * [1.4, 0.7] + [0.04, -0.02]  # seen through wrong intrinsics
+    ok, R_CO, p_CO = homography_starts(geometry, xy)
+    assert ok.all()
+    for b in range(B):
+        R_single, p_single = homography_pose_python(geometry, xy[b])
+        np.testing.assert_allclose(R_CO[b], R_single, atol=1e-12)
+        np.testing.assert_allclose(p_CO[b], p_single, atol=1e-12)
+    M = rng.normal(size=(B, 3, 3))
+    M[np.linalg.det(M) < 0, :, 0] *= -1.0
+    nearest = nearest_rotations(M)
+    for b in range(B):
+        np.testing.assert_allclose(nearest[b], nearest_rotation(M[b]), atol=1e-13)
+    L = np.zeros((B, 6, 6))
+    a = rng.uniform(0.5, 3.0, B)
+    L[:, [0, 1, 2], [0, 1, 2]] = -a[:, None]
+    L[:, 0, 2], L[:, 1, 2] = rng.normal(size=B), rng.normal(size=B)
+    L[:, :3, 3:] = rng.normal(size=(B, 3, 3))
+    L[:, 3:, 3:] = np.eye(3) + 0.3 * rng.normal(size=(B, 3, 3))
+    bound = _condition_bounds(L, a, L[:, 0, 2], L[:, 1, 2])
+    assert (bound >= np.linalg.cond(L) * (1 - 1e-12)).all()
+    L[0, 3:, 3:] = 0.0  # singular: the exact (infinite) condition
+    assert not np.isfinite(_condition_bounds(L, a, L[:, 0, 2], L[:, 1, 2])[0])

@@ -27,7 +27,9 @@ estimate from the desired image: :func:`~drake_vs.loops.parts.desired_pose_vecto
 * pbvs (``camera_in_desired``): ``e = (p_C*C, theta u of R_C*C)``, ``v = -lambda R_C*C^T p_C*C``,
   ``w = -lambda theta u``, cond(L) = (theta/2) / sin(theta/2);
 * hybrid (2.5-D, the target's centroid): ``e = (x - x*, y - y*, log(Z/Z*), theta u)``,
-  ``w = -lambda theta u``, ``v = -L_v^-1 (lambda e_t + L_w w)``, cond(L) by SVD.
+  ``w = -lambda theta u``, ``v = -L_v^-1 (lambda e_t + L_w w)``; its ``interaction_condition``
+  is cond(L) where it may reach the judge's singular bound, else an upper bound of it (see
+  :func:`_condition_bounds`: only the judge reads it, and only against that bound).
 
 (:mod:`drake_vs.features.pose`, :mod:`drake_vs.features.hybrid`: the same scalar formulas,
 applied to arrays of B.)  A run whose estimate is not the common case (a lost point, a
@@ -57,6 +59,7 @@ from drake_vs.features.pose import PbvsTranslation
 from drake_vs.features.rotation import _SMALL_ANGLE_SQUARED
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.pose import EstimatorOptions, PoseTarget, estimate_pose
+from drake_vs.systems.run_judge import SINGULAR_CONDITION
 
 
 def pose_law_batchable(parameters: ServoParameters) -> str | None:
@@ -154,6 +157,104 @@ def _theta_u_interactions(a, b, c):
                      kac - hb, kbc + ha, 1.0 + k * (c * c - t2)], axis=1).reshape(-1, 3, 3)
 
 
+_NEXT, _AFTER = np.array([1, 2, 0]), np.array([2, 0, 1])
+
+
+def nearest_rotations(M, iterations: int = 30):
+    """(R, 3, 3) rotations nearest to matrices ``M`` (R, 3, 3) of positive determinant (their
+    polar factors, :func:`drake_vs.pose.linear.nearest_rotation`'s ``U V^T``), by the scaled
+    Newton iteration ``X <- (g X + X^-T / g) / 2``, ``g = (|X^-1|_F / |X|_F)^(1/2)`` (Higham),
+    until it no longer moves (quadratic convergence: 5 to 8 iterations here)."""
+    X = np.array(M, dtype=float)
+    for _ in range(iterations):
+        # det(X) X^-T: its column j is the cross product of X's columns j + 1 and j + 2
+        P, Q = X[:, :, _NEXT], X[:, :, _AFTER]
+        cofactor = P[:, _NEXT, :] * Q[:, _AFTER, :] - P[:, _AFTER, :] * Q[:, _NEXT, :]
+        det = (X[:, :, 0] * cofactor[:, :, 0]).sum(axis=1)[:, None, None]
+        inverse_T = cofactor / det
+        gamma = np.sqrt(np.sqrt((inverse_T * inverse_T).sum(axis=(1, 2)) / (X * X).sum(axis=(1, 2))))[:, None, None]
+        new = 0.5 * (gamma * X + inverse_T / gamma)
+        change = np.abs(new - X).max()
+        X = new
+        if not change > 4e-16:
+            break
+    return X
+
+
+def homography_starts(geometry, xy):
+    """``(ok (R,), R_CO (R, 3, 3), p_CO (R, 3))``: :func:`drake_vs.pose.linear.homography_pose`
+    for R views (``xy`` (R, 4, 2) normalized) of a coplanar target of four points, on arrays:
+    the same Hartley-normalized DLT, whose 8 x 9 system has, for four points, its null vector
+    solved for exactly (``h9 = 1``, then scaled to a unit vector, as the SVD's; the sign and
+    the scale do not matter below), the same decomposition, the nearest rotation by SVD.  A
+    start equal to the single one's to rounding (the Gauss-Newton that follows does not see
+    the difference).  ``ok`` False where the single function would raise (or the solve is not
+    clean): those views take the single function."""
+    Rn, k = len(xy), xy.shape[1]
+    mean = xy.sum(axis=1) / k
+    d = xy - mean[:, None, :]
+    spread = np.sqrt((d * d).sum(axis=2)).sum(axis=1) / k
+    ok = spread > 0
+    sx, sa = np.sqrt(2.0) / np.where(ok, spread, 1.0), geometry.plane_scale
+    x = d * sx[:, None, None]
+    ab = geometry.plane_coordinates * sa
+    A = np.zeros((Rn, 2 * k, 9))
+    A[:, 0::2, 0:2] = A[:, 1::2, 3:5] = ab
+    A[:, 0::2, 2] = A[:, 1::2, 5] = 1.0
+    A[:, 0::2, 6:9] = -x[:, :, :1] * A[:, 0::2, 0:3]
+    A[:, 1::2, 6:9] = -x[:, :, 1:] * A[:, 0::2, 0:3]
+    h = np.ones((Rn, 9))
+    try:
+        h[:, :8] = np.linalg.solve(A[:, :, :8], -A[:, :, 8:])[:, :, 0]
+    except np.linalg.LinAlgError:
+        return np.zeros(Rn, dtype=bool), None, None
+    h /= np.sqrt((h * h).sum(axis=1))[:, None]
+    residual = np.abs(np.einsum("bij,bj->bi", A, h)).max(axis=1)
+    ok &= np.isfinite(h).all(axis=1) & (residual < 1e-9 * np.abs(A).max(axis=(1, 2)))
+    Hn = h.reshape(-1, 3, 3) * np.array([sa, sa, 1.0])
+    H = Hn.copy()
+    H[:, :2] = Hn[:, :2] / sx[:, None, None] + mean[:, :, None] * Hn[:, 2:3]
+    depth = np.einsum("kj,bj->bk", geometry.plane_coordinates, H[:, 2, :2]) + H[:, 2, 2:3]
+    flip = depth.sum(axis=1) < 0
+    H[flip], depth[flip] = -H[flip], -depth[flip]
+    ok &= (depth > 0).all(axis=1)
+    h1, h2 = H[:, :, 0], H[:, :, 1]
+    scale = 2.0 / (np.sqrt((h1 * h1).sum(axis=1)) + np.sqrt((h2 * h2).sum(axis=1)))
+    M = np.empty((Rn, 3, 3))
+    M[:, :, 0], M[:, :, 1] = scale[:, None] * h1, scale[:, None] * h2
+    M[:, :, 2] = np.cross(M[:, :, 0], M[:, :, 1])
+    M = np.where(ok[:, None, None], M, np.eye(3))
+    R_CO = nearest_rotations(M) @ geometry.plane_basis.T
+    p_CO = scale[:, None] * H[:, :, 2] - R_CO @ geometry.centroid
+    return ok, R_CO, p_CO
+
+
+def _condition_bounds(L, a, b, c):
+    """(R,) cond(L) of the hybrid law's block-triangular L (R, 6, 6) (``L_v`` with ``-a`` on its
+    diagonal and ``b``, ``c`` above it, then ``L_w``, ``L_thetau``), or the upper bound
+    ``|L|_F |L^-1|_F`` of it where that bound is below :data:`SINGULAR_CONDITION` / 10: the
+    condition is only compared with SINGULAR_CONDITION (the judge's singular verdict; a finite
+    value: the law acts), and L^-1 has a closed form, where the SVD of each L costs ten times
+    more.  The exact value (SVD) elsewhere."""
+    C = L[:, 3:, 3:]
+    P, Q = C[:, :, _NEXT], C[:, :, _AFTER]
+    cofactor = P[:, _NEXT, :] * Q[:, _AFTER, :] - P[:, _AFTER, :] * Q[:, _NEXT, :]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        C_inverse = cofactor.transpose(0, 2, 1) / (C[:, :, 0] * cofactor[:, :, 0]).sum(axis=1)[:, None, None]
+        A_inverse = np.zeros((len(L), 3, 3))
+        A_inverse[:, 0, 0] = A_inverse[:, 1, 1] = A_inverse[:, 2, 2] = -1.0 / a
+        A_inverse[:, 0, 2], A_inverse[:, 1, 2] = -b / (a * a), -c / (a * a)
+        corner = A_inverse @ L[:, :3, 3:] @ C_inverse
+        inverse2 = (A_inverse ** 2).sum(axis=(1, 2)) + (C_inverse ** 2).sum(axis=(1, 2)) + (corner ** 2).sum(axis=(1, 2))
+        bound = np.sqrt((L * L).sum(axis=(1, 2)) * inverse2)
+    exact = ~(bound < 0.1 * SINGULAR_CONDITION)
+    if exact.any():
+        sigma = np.linalg.svd(L[exact], compute_uv=False)
+        with np.errstate(divide="ignore"):
+            bound[exact] = np.where(sigma[:, -1] > 0, sigma[:, 0] / sigma[:, -1], np.inf)
+    return bound
+
+
 class BatchedPoseServo(LeafSystem):
     """See the module docstring.  ``p_OP`` (N, 3) m in O; ``believed`` the B intrinsics the
     runs' controllers believe; ``desired_poses_CO`` (B, 7) their ``X_C*O``; ``parameters`` a
@@ -181,6 +282,9 @@ class BatchedPoseServo(LeafSystem):
         self._K2_inverse_T = np.stack([np.linalg.inv(k.pixel_jacobian).T for k in self.believed])
         native = kernels.active()
         self._native = native if native is not None and native.uses_scipy_lapack() else None
+        #: Four points: the homography starts computed on arrays (:func:`homography_starts`);
+        #: False: the compiled single-view homography for each run.
+        self.fast_start = True
         if parameters.law is Law.HYBRID:
             self._reference = self.target.p_OP.mean(axis=0)
             p_DP = _transform_point(self.desired_poses_CO, self._reference)
@@ -231,24 +335,42 @@ class BatchedPoseServo(LeafSystem):
             flatness = np.where(largest > 0, np.sqrt(smallest / largest), 0.0)
         common &= flatness > self.options.collinearity_tolerance
         g, o = self.geometry, self.options
-        R = np.empty((B, 3, 3))
+        R, p = np.empty((B, 3, 3)), np.empty((B, 3))
         refined = np.zeros(B, dtype=bool)
-        for b in rows:
-            if common[b]:
+        common_rows = rows[common[rows]]
+        other_rows = [int(b) for b in rows[~common[rows]]]
+        # The linear starts: four points on arrays (homography_starts), else one by one.
+        if n == 4 and self.fast_start and len(common_rows):
+            ok, R0s, p0s = homography_starts(g, xy[common_rows])
+            if R0s is None:
+                ok = np.zeros(len(common_rows), dtype=bool)
+        else:
+            ok, R0s, p0s = np.zeros(len(common_rows), dtype=bool), None, None
+        refine, points, K2 = self._native.refine_pose if self._native is not None else None, g.points, self._K2
+        limits = (int(o.max_iterations), float(o.tolerance), float(o.min_depth), float(o.relative_cost_tolerance))
+        max_rms = math.inf if o.max_rms is None else float(o.max_rms)
+        for i, b in enumerate(common_rows.tolist()):
+            if ok[i]:
+                R0, p0 = R0s[i], p0s[i]
+            else:
                 status, R0, p0 = self._native.homography_pose(xy[b], g.plane_coordinates, float(g.plane_scale),
                                                               g.plane_basis, g.centroid)
-                if status == 0:
-                    R_b, p_b, rms, _, converged, reason, _, _ = self._native.refine_pose(
-                        R0, p0, g.points, xy[b], self._K2[b], int(o.max_iterations), float(o.tolerance),
-                        float(o.min_depth), float(o.relative_cost_tolerance))
-                    if reason == 0 and converged and math.isfinite(rms) and (o.max_rms is None or rms <= o.max_rms):
-                        R[b], poses[b, 4:], refined[b], valid[b] = R_b, p_b, True, True
-                        continue
+                if status != 0:
+                    other_rows.append(b)
+                    continue
+            R_b, p_b, rms, _, converged, reason, _, _ = refine(R0, p0, points, xy[b], K2[b], *limits)
+            if reason == 0 and converged and math.isfinite(rms) and rms <= max_rms:
+                R[b], p[b], refined[b] = R_b, p_b, True
+            else:
+                other_rows.append(b)
+        for b in other_rows:  # the single estimate, whose result (and reason) is the reference
             single = estimate_pose(uv[b].reshape(-1), visible[b].astype(float), self.target, self.believed[b],
                                    None, o)
             poses[b], valid[b] = single.pose_CO, single.valid
         if refined.any():
             poses[refined, :4] = _quaternion_from_rotation(R[refined])
+            poses[refined, 4:] = p[refined]
+            valid |= refined
         return poses, valid
 
     def estimate_reason(self, b: int, features, visible) -> str:
@@ -311,9 +433,7 @@ class BatchedPoseServo(LeafSystem):
         L[:, 0, 2], L[:, 1, 2] = bb, c
         L[:, :3, 3:] = np.stack(Lw + [np.zeros_like(x)], axis=1).reshape(-1, 3, 3)
         L[:, 3:, 3:] = _theta_u_interactions(*tu)
-        sigma = np.linalg.svd(np.where(front[:, None, None], L, np.eye(6)), compute_uv=False)
-        with np.errstate(divide="ignore"):
-            condition = np.where(sigma[:, -1] > 0, sigma[:, 0] / sigma[:, -1], np.inf)
+        condition = _condition_bounds(np.where(front[:, None, None], L, np.eye(6)), a, bb, c)
         error = np.stack([e0, e1, e2, *tu], axis=1)
         twists[acting] = np.where(front[:, None], twist, 0.0)
         conditions[acting] = np.where(front, condition, np.inf)
