@@ -490,3 +490,18 @@ def test_the_batched_linear_pose_starts_are_the_single_ones(rng):
     assert (bound >= np.linalg.cond(L) * (1 - 1e-12)).all()
     L[0, 3:, 3:] = 0.0  # singular: the exact (infinite) condition
     assert not np.isfinite(_condition_bounds(L, a, L[:, 0, 2], L[:, 1, 2])[0])
+
+
+def test_a_batch_member_is_the_scenario_with_its_calibration_error():
+    from drake_vs.scenario import scenario_to_yaml
+    from drake_vs.studies.batched import split_calibration, with_calibration
+
+    overrides = {"controller.law": "pbvs", "sensor.calibration_error.fx_scale": 1.2,
+                 "sensor.calibration_error.cy_offset": -9.6}
+    shared, calibration = split_calibration(overrides)
+    assert shared == {"controller.law": "pbvs"} and len(calibration) == 2
+    base = scenario_with(TUTORIAL, **shared)
+    assert scenario_to_yaml(with_calibration(base, calibration)) == scenario_to_yaml(scenario_with(TUTORIAL, **overrides))
+    assert base.sensor.calibration_error.fx_scale == 1.0  # the shared scenario is not changed
+    with pytest.raises(ValueError, match="must be positive"):
+        with_calibration(base, {"sensor.calibration_error.fy_scale": -1.0})

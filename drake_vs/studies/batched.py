@@ -412,28 +412,53 @@ class BatchedExecutor:
             yield index, records
 
 
+def split_calibration(overrides: dict) -> tuple[dict, dict]:
+    """``(shared, calibration)``: the overrides a batch's runs share, and the intrinsic
+    calibration error (:data:`CALIBRATION_KEYS`) they may differ in."""
+    shared = {k: v for k, v in overrides.items() if k not in CALIBRATION_KEYS}
+    return shared, {k: v for k, v in overrides.items() if k in CALIBRATION_KEYS}
+
+
+def with_calibration(scenario: Scenario, calibration: dict) -> Scenario:
+    """``scenario_with(scenario, **calibration)`` for the four intrinsic calibration fields, without
+    its deep copy and re-validation of the whole scenario (a few ms: a batch makes one per run):
+    a shallow copy with a new ``sensor.calibration_error``.  A value that is not a positive
+    finite scale or a finite offset raises ValueError (the caller then runs the runs one by one,
+    where ``scenario_with`` says what is wrong)."""
+    import dataclasses
+    import math
+
+    if not calibration:
+        return scenario
+    error = scenario.sensor.calibration_error
+    values = {}
+    for key, value in calibration.items():
+        name = key.rsplit(".", 1)[1]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"{key}: not a finite number: {value!r}")
+        if name.endswith("_scale") and not value > 0:
+            raise ValueError(f"{key}: must be positive, got {value}")
+        values[name] = float(value)
+    sensor = dataclasses.replace(scenario.sensor, calibration_error=dataclasses.replace(error, **values))
+    return dataclasses.replace(scenario, sensor=sensor)
+
+
 def _batch_of(runs, texts):
     """``(scenario, poses (B, 7), believed (B), scenarios (B))`` of runs that one batch can
-    hold, or why not (a str)."""
-    from drake_vs.studies.worker import _loop_for, _scenario
+    hold (they share a scenario and the overrides but the calibration error), or why not (a
+    str)."""
+    from drake_vs.studies.worker import _loop_for
 
     first = runs[0]
     try:
-        scenario, loop = _loop_for(first.scenario, texts, first.all_overrides())
+        shared, _ = split_calibration(first.all_overrides())
+        scenario, loop = _loop_for(first.scenario, texts, shared)
         why = batchable(scenario)
         if why is None and not all(metrics_from_poses(run.metrics) for run in runs):
             why = "a run computes metrics from more than the camera trajectory"
         if why is not None:
             return why
-        base = _scenario(first.scenario, texts)
-        scenarios = []
-        for run in runs:
-            overrides = run.all_overrides()
-            member = scenario if overrides == first.all_overrides() else scenario_with(base, **overrides)
-            why = batchable(member)
-            if why is not None:
-                return why
-            scenarios.append(member)
+        scenarios = [with_calibration(scenario, split_calibration(run.all_overrides())[1]) for run in runs]
     except Exception:
         return "the scenario does not build"
     default = pose_vector_from_rigid_transform(loop.geometry.X_WC_initial)
@@ -470,25 +495,22 @@ def _record(run, texts, summary: dict, wall: float) -> dict:
 def all_batchable(runs) -> bool:
     """Every run is metrics-free or its metrics read only the camera trajectory
     (:func:`metrics_from_poses`), and every scenario-and-overrides of them is batchable
-    (free-camera runs of the sampled IBVS law: see :func:`batchable`)."""
-    from drake_vs.scenario import load_scenario, scenario_with
+    (free-camera runs of a sampled law: see :func:`batchable`)."""
+    from drake_vs.scenario import load_scenario
 
     if not runs or not all(metrics_from_poses(run.metrics) for run in runs):
         return False
     checked: dict = {}
     for run in runs:
-        overrides = run.all_overrides()
+        overrides, calibration = split_calibration(run.all_overrides())
         key = (id(run.scenario) if isinstance(run.scenario, Scenario) else str(run.scenario),
                repr(sorted(overrides.items())))
-        if key in checked:
-            continue
         try:
-            scenario = run.scenario if isinstance(run.scenario, Scenario) else load_scenario(run.scenario)
-            if overrides:
-                scenario = scenario_with(scenario, **overrides)
+            if key not in checked:
+                scenario = run.scenario if isinstance(run.scenario, Scenario) else load_scenario(run.scenario)
+                checked[key] = scenario_with(scenario, **overrides) if overrides else scenario
+            if batchable(with_calibration(checked[key], calibration)) is not None:
+                return False
         except Exception:
-            return False
-        checked[key] = batchable(scenario) is None
-        if not checked[key]:
             return False
     return True
