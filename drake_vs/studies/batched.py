@@ -360,56 +360,107 @@ class PoseResult:
 class BatchedExecutor:
     """The sweep engine's executor for batchable runs: runs that share a scenario and overrides
     (and differ by ``initial_pose_WC`` and the intrinsic calibration error,
-    :data:`CALIBRATION_KEYS`) go into one diagram, in this process; runs that cannot be batched
-    (another scenario kind, a ``metrics`` callable that is not ``from_poses``) run one by one
-    here."""
+    :data:`CALIBRATION_KEYS`) go into one diagram; runs that cannot be batched (another
+    scenario kind, a ``metrics`` callable that is not ``from_poses``) run one by one.
+    ``processes`` 1 (the default): everything in this process; N > 1: a task's batches on a
+    pool of N spawned processes (the costliest first), for a task of several batches (e.g. a
+    study's laws); the records are the same."""
 
     name = "batched"
-    workers = 1
     chunk_size = MAX_BATCH
     #: Set by the sweep engine: called with a number of runs a batch has ended so far, before
     #: its records arrive (the progress bar then moves with the batch, not at its end).
     on_runs_ended = None
 
+    def __init__(self, processes: int = 1):
+        if processes < 1:
+            raise ValueError(f"BatchedExecutor: processes must be >= 1, got {processes}")
+        self.processes = int(processes)
+
+    @property
+    def workers(self) -> int:
+        return self.processes
+
     def describe(self) -> str:
-        return "batched diagram (in-process)"
+        return "batched diagram (in-process)" if self.processes == 1 else \
+            f"batched diagrams on {self.processes} processes"
 
     def map_tasks(self, tasks):
-        from drake_vs.studies.worker import execute_run
-
-        hook = self.on_runs_ended
         for index, (texts, runs) in enumerate(tasks):
-            done = [0]  # runs of this task ended so far (the engine adds those of the tasks before)
-            records: list = [None] * len(runs)
-            groups: dict = {}
-            for i, run in enumerate(runs):
-                shared = {k: v for k, v in run.all_overrides().items() if k not in CALIBRATION_KEYS}
-                groups.setdefault((run.scenario, repr(sorted(shared.items()))), []).append(i)
-            for members in groups.values():
-                batch = _batch_of([runs[i] for i in members], texts)
-                if isinstance(batch, str):  # why not: one by one
-                    for i in members:
-                        records[i] = execute_run(runs[i], texts)
-                    done[0] += len(members)
-                    continue
-                scenario, poses, believed, member_scenarios = batch
-                with_metrics = any(runs[i].metrics is not None for i in members)
-                start = done[0]
-                result = simulate_batch(scenario, poses, trajectories=with_metrics, believed=believed,
-                                        on_runs_ended=None if hook is None else (lambda k, s=start: hook(s + k)))
-                done[0] += len(members)
-                loop_parts = None
-                if with_metrics:
-                    geometry, intrinsics = derive_geometry(scenario), make_intrinsics(scenario)
-                    p_OP, pose_WO = target_points(scenario), pose_vector_from_rigid_transform(geometry.X_WO)
-                    loop_parts = geometry, intrinsics, p_OP, pose_WO
-                for k, (i, summary) in enumerate(zip(members, result.summaries)):
-                    record = _record(runs[i], texts, summary, result.wall_time / len(members))
-                    if runs[i].metrics is not None:
-                        _add_metrics(record, runs[i], summary, result.trajectories[k], member_scenarios[k],
-                                     believed[k], loop_parts)
+            groups = _groups(runs)
+            if self.processes == 1 or len(groups) < 2:
+                yield index, task_records(texts, runs, self.on_runs_ended)
+                continue
+            yield index, self._on_pool(texts, runs, groups)
+
+    def _on_pool(self, texts, runs, groups) -> list:
+        """The batches shared out (longest first, each to the least loaded) between this
+        process and ``processes - 1`` spawned ones."""
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        def cost(members):  # a pose law's run costs about three times an IBVS one's
+            law = runs[members[0]].all_overrides().get("controller.law", "ibvs")
+            return len(members) * (1 if law == "ibvs" else 3)
+
+        bins: list = [[] for _ in range(min(self.processes, len(groups)))]
+        loads = [0] * len(bins)
+        for members in sorted(groups, key=cost, reverse=True):
+            k = loads.index(min(loads))
+            bins[k] += members
+            loads[k] += cost(members)
+        records: list = [None] * len(runs)
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=len(bins) - 1, mp_context=context) as pool:
+            futures = [(members, pool.submit(task_records, texts, [runs[i] for i in members])) for members in bins[1:]]
+            for i, record in zip(bins[0], task_records(texts, [runs[i] for i in bins[0]])):
+                records[i] = record
+            for members, future in futures:
+                for i, record in zip(members, future.result()):
                     records[i] = record
-            yield index, records
+        return records
+
+
+def _groups(runs) -> list[list[int]]:
+    """Indices of the runs that one batch may hold: same scenario, same overrides but the
+    calibration error."""
+    groups: dict = {}
+    for i, run in enumerate(runs):
+        shared, _ = split_calibration(run.all_overrides())
+        groups.setdefault((run.scenario, repr(sorted(shared.items()))), []).append(i)
+    return list(groups.values())
+
+
+def task_records(texts: dict, runs, on_runs_ended=None) -> list[dict]:
+    """The records of a task's runs (see :class:`BatchedExecutor`), computed in this process."""
+    from drake_vs.studies.worker import execute_run
+
+    done = 0  # runs of this task ended so far (the engine adds those of the tasks before)
+    records: list = [None] * len(runs)
+    for members in _groups(runs):
+        batch = _batch_of([runs[i] for i in members], texts)
+        if isinstance(batch, str):  # why not: one by one
+            for i in members:
+                records[i] = execute_run(runs[i], texts)
+            done += len(members)
+            continue
+        scenario, poses, believed, member_scenarios = batch
+        with_metrics = any(runs[i].metrics is not None for i in members)
+        hook = None if on_runs_ended is None else (lambda k, s=done: on_runs_ended(s + k))
+        result = simulate_batch(scenario, poses, trajectories=with_metrics, believed=believed, on_runs_ended=hook)
+        done += len(members)
+        loop_parts = None
+        if with_metrics:
+            geometry, intrinsics = derive_geometry(scenario), make_intrinsics(scenario)
+            p_OP, pose_WO = target_points(scenario), pose_vector_from_rigid_transform(geometry.X_WO)
+            loop_parts = geometry, intrinsics, p_OP, pose_WO
+        for k, (i, summary) in enumerate(zip(members, result.summaries)):
+            record = _record(runs[i], texts, summary, result.wall_time / len(members))
+            if runs[i].metrics is not None:
+                _add_metrics(record, runs[i], summary, result.trajectories[k], member_scenarios[k], believed[k],
+                             loop_parts)
+            records[i] = record
+    return records
 
 
 def split_calibration(overrides: dict) -> tuple[dict, dict]:

@@ -332,12 +332,16 @@ def _run_per_law(runs: list[Run], executor, progress: bool, batch: bool) -> tupl
     the batched diagram holds them (``batch``), the others together on ``executor``."""
     from drake_vs.studies import LocalPool, run_sweep
     from drake_vs.studies.batched import BatchedExecutor, all_batchable
+    from drake_vs.studies.executors import available_cores
 
     by_law: dict = {}
     for i, run in enumerate(runs):
         by_law.setdefault(run.params["law"], []).append(i)
     batched = [law for law, members in by_law.items() if batch and all_batchable([runs[i] for i in members])]
-    groups = [([i for law in batched for i in by_law[law]], BatchedExecutor(), batched)]
+    # the laws' batches side by side on the local pool's processes (all cores by default)
+    processes = executor.processes if isinstance(executor, LocalPool) else available_cores() if executor is None else 1
+    groups = [([i for law in batched for i in by_law[law]], BatchedExecutor(max(1, min(processes, len(batched)))),
+               batched)]
     rest = [law for law in by_law if law not in batched]
     groups.append(([i for law in rest for i in by_law[law]], executor if executor is not None else LocalPool(), rest))
     records: list = [None] * len(runs)

@@ -279,6 +279,7 @@ class BatchedPoseServo(LeafSystem):
         self._K2_T = np.stack([k.pixel_jacobian.T for k in self.believed])
         self._c = np.stack([np.array([k.cx, k.cy]) for k in self.believed])
         self._K2 = np.stack([k.pixel_jacobian for k in self.believed])
+        self._K2_list = list(self._K2)
         self._K2_inverse_T = np.stack([np.linalg.inv(k.pixel_jacobian).T for k in self.believed])
         native = kernels.active()
         self._native = native if native is not None and native.uses_scipy_lapack() else None
@@ -335,42 +336,43 @@ class BatchedPoseServo(LeafSystem):
             flatness = np.where(largest > 0, np.sqrt(smallest / largest), 0.0)
         common &= flatness > self.options.collinearity_tolerance
         g, o = self.geometry, self.options
-        R, p = np.empty((B, 3, 3)), np.empty((B, 3))
-        refined = np.zeros(B, dtype=bool)
-        common_rows = rows[common[rows]]
-        other_rows = [int(b) for b in rows[~common[rows]]]
+        common_rows = rows[common[rows]].tolist()
+        other_rows = rows[~common[rows]].tolist()
         # The linear starts: four points on arrays (homography_starts), else one by one.
-        if n == 4 and self.fast_start and len(common_rows):
-            ok, R0s, p0s = homography_starts(g, xy[common_rows])
-            if R0s is None:
-                ok = np.zeros(len(common_rows), dtype=bool)
-        else:
-            ok, R0s, p0s = np.zeros(len(common_rows), dtype=bool), None, None
-        refine, points, K2 = self._native.refine_pose if self._native is not None else None, g.points, self._K2
+        ok, R0s, p0s = [False] * len(common_rows), None, None
+        if n == 4 and self.fast_start and common_rows:
+            good, R0s, p0s = homography_starts(g, xy[common_rows])
+            if R0s is not None:
+                ok, R0s, p0s = good.tolist(), list(R0s), list(p0s)
+        refine, points, K2 = self._native.refine_pose if self._native is not None else None, g.points, self._K2_list
         limits = (int(o.max_iterations), float(o.tolerance), float(o.min_depth), float(o.relative_cost_tolerance))
-        max_rms = math.inf if o.max_rms is None else float(o.max_rms)
-        for i, b in enumerate(common_rows.tolist()):
+        max_rms, isfinite = math.inf if o.max_rms is None else float(o.max_rms), math.isfinite
+        xy_rows = list(xy)
+        refined, R_refined, p_refined = [], [], []
+        for i, b in enumerate(common_rows):  # the Gauss-Newton refinement: the compiled kernel, per run
             if ok[i]:
                 R0, p0 = R0s[i], p0s[i]
             else:
-                status, R0, p0 = self._native.homography_pose(xy[b], g.plane_coordinates, float(g.plane_scale),
+                status, R0, p0 = self._native.homography_pose(xy_rows[b], g.plane_coordinates, float(g.plane_scale),
                                                               g.plane_basis, g.centroid)
                 if status != 0:
                     other_rows.append(b)
                     continue
-            R_b, p_b, rms, _, converged, reason, _, _ = refine(R0, p0, points, xy[b], K2[b], *limits)
-            if reason == 0 and converged and math.isfinite(rms) and rms <= max_rms:
-                R[b], p[b], refined[b] = R_b, p_b, True
+            R_b, p_b, rms, _, converged, reason, _, _ = refine(R0, p0, points, xy_rows[b], K2[b], *limits)
+            if reason == 0 and converged and isfinite(rms) and rms <= max_rms:
+                refined.append(b)
+                R_refined.append(R_b)
+                p_refined.append(p_b)
             else:
                 other_rows.append(b)
         for b in other_rows:  # the single estimate, whose result (and reason) is the reference
             single = estimate_pose(uv[b].reshape(-1), visible[b].astype(float), self.target, self.believed[b],
                                    None, o)
             poses[b], valid[b] = single.pose_CO, single.valid
-        if refined.any():
-            poses[refined, :4] = _quaternion_from_rotation(R[refined])
-            poses[refined, 4:] = p[refined]
-            valid |= refined
+        if refined:
+            poses[refined, :4] = _quaternion_from_rotation(np.array(R_refined))
+            poses[refined, 4:] = np.array(p_refined)
+            valid[refined] = True
         return poses, valid
 
     def estimate_reason(self, b: int, features, visible) -> str:
