@@ -507,14 +507,17 @@ def test_a_batch_member_is_the_scenario_with_its_calibration_error():
         with_calibration(base, {"sensor.calibration_error.fy_scale": -1.0})
 
 
-def test_batches_shared_between_processes_give_the_in_process_records():
-    from drake_vs.studies import Run
+def test_batches_shared_between_processes_give_the_in_process_records(monkeypatch):
+    from drake_vs.studies import Run, batched
     from drake_vs.studies.robustness import calibration_overrides, trial_signs
 
     scenario = scenario_with(TUTORIAL, **{"simulation.duration": 2.0})
     runs = [Run(f"{law}/{j}", scenario, {"controller.law": law, **calibration_overrides(scenario, 0.1, signs)})
             for law in ("ibvs", "pbvs") for j, signs in enumerate(trial_signs(2, seed=1))]
     here = run_sweep(runs, BatchedExecutor(), progress=False)
+    small = run_sweep(runs, BatchedExecutor(processes=2), progress=False)  # too little work to spawn for
+    assert len({r["worker"] for r in small.records}) == 1
+    monkeypatch.setattr(batched, "MIN_SPAWNED_COST", 0)
     shared = run_sweep(runs, BatchedExecutor(processes=2), progress=False)
     assert shared.executor == "batched diagrams on 2 processes"
     assert [comparable(r) for r in shared.records] == [comparable(r) for r in here.records]

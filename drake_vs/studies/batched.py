@@ -87,6 +87,10 @@ from drake_vs.systems.run_judge import JudgeRules, deepest_point
 
 #: Largest batch one diagram holds (bigger sweeps are split).
 MAX_BATCH = 4096
+#: Least work (run-samples, a pose law's counted three times) a spawned process of
+#: ``BatchedExecutor(processes=N)`` must get: about 2 s of batch, against the 1-3 s its start-up
+#: (importing pydrake) costs.
+MIN_SPAWNED_COST = 250_000
 
 
 def batchable(scenario: Scenario) -> str | None:
@@ -362,9 +366,10 @@ class BatchedExecutor:
     (and differ by ``initial_pose_WC`` and the intrinsic calibration error,
     :data:`CALIBRATION_KEYS`) go into one diagram; runs that cannot be batched (another
     scenario kind, a ``metrics`` callable that is not ``from_poses``) run one by one.
-    ``processes`` 1 (the default): everything in this process; N > 1: a task's batches on a
-    pool of N spawned processes (the costliest first), for a task of several batches (e.g. a
-    study's laws); the records are the same."""
+    ``processes`` 1 (the default): everything in this process; N > 1: a task's batches shared
+    (the costliest first) between this process and N - 1 spawned ones, when it has several
+    batches (e.g. a study's laws) and each process gets at least :data:`MIN_SPAWNED_COST`; the
+    records are the same."""
 
     name = "batched"
     chunk_size = MAX_BATCH
@@ -399,16 +404,24 @@ class BatchedExecutor:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        def cost(members):  # a pose law's run costs about three times an IBVS one's
-            law = runs[members[0]].all_overrides().get("controller.law", "ibvs")
-            return len(members) * (1 if law == "ibvs" else 3)
+        from drake_vs.studies.worker import _scenario
+
+        def cost(members):  # run-samples at most; a pose law's cost about three times an IBVS one's
+            overrides = runs[members[0]].all_overrides()
+            scenario = _scenario(runs[members[0]].scenario, texts)
+            duration = float(overrides.get("simulation.duration", scenario.simulation.duration))
+            period = float(overrides.get("controller.period", scenario.controller.period)) or 1.0
+            law = overrides.get("controller.law", scenario.controller.law)
+            return len(members) * duration / period * (1 if law == "ibvs" else 3)
 
         bins: list = [[] for _ in range(min(self.processes, len(groups)))]
-        loads = [0] * len(bins)
+        loads = [0.0] * len(bins)
         for members in sorted(groups, key=cost, reverse=True):
             k = loads.index(min(loads))
             bins[k] += members
             loads[k] += cost(members)
+        if min(loads) < MIN_SPAWNED_COST:  # a spawned process would not repay its start-up
+            return task_records(texts, runs, self.on_runs_ended)
         records: list = [None] * len(runs)
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=len(bins) - 1, mp_context=context) as pool:
