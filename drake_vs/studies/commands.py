@@ -129,8 +129,9 @@ def add_study_parsers(sub) -> None:
     r.add_argument("--out", type=Path, default=None, help="results folder (default: results/<scenario>/robustness)")
     add_executor_arguments(r)
     r.add_argument("--no-batch", action="store_true",
-                   help="run every run on the executor, one by one (default: the runs of a law the batched "
-                        "free-camera diagram holds, e.g. ibvs, run as one batch in this process)")
+                   help="run every run on the executor, one by one (default: the runs of each law the batched "
+                        "free-camera diagram holds, ibvs, pbvs, hybrid, run as one batch in this process; with "
+                        "--processes N the batches are shared between N processes)")
     r.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
 
@@ -153,7 +154,9 @@ def study_command(args) -> int:
         check_extrinsic(scenario)  # before the results folder is made
     out = results_folder(args.out, scenario.name, "robustness")
     errors = args.errors if args.errors is not None else [] if args.extrinsic_errors else DEFAULT_ERRORS_PERCENT
-    study = run_robustness(scenario, args.laws or DEFAULT_LAWS, errors, args.trials, args.seed, executor_from(args),
+    explicit = args.processes is not None or args.dask_local is not None or args.scheduler is not None
+    study = run_robustness(scenario, args.laws or DEFAULT_LAWS, errors, args.trials, args.seed,
+                           executor_from(args) if explicit else None,
                            progress=not args.quiet, laws_requested=args.laws is not None,
                            extrinsic_deg=args.extrinsic_errors, batch=not args.no_batch)
     written = write_robustness(study, out)

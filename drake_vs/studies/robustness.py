@@ -42,8 +42,9 @@ know is refused before any run.
 **Execution.**  The nominal runs run first, in this process.  The other runs are grouped per law:
 a group the batched free-camera diagram can hold (a free camera with ibvs, pbvs or hybrid:
 :func:`~drake_vs.studies.batched.all_batchable`; its runs differ only in their calibration
-error) runs as one batch in this process, the others (arms) on the executor given (by default
-a local pool on all cores).  The metrics read only the camera trajectory
+error) runs as one batch in this process (or, with a local pool of N processes given, the
+batches shared between N processes), the others (arms) on the executor given (by default a
+local pool on all cores).  The metrics read only the camera trajectory
 (:class:`TrajectoryMetrics`), so either path gives the same records (to ~1e-12).
 """
 
@@ -293,8 +294,10 @@ def run_robustness(scenario: Scenario, laws, errors_percent, trials: int, seed: 
     """Run the study (nominal runs first, in this process; then the rest: see the module
     docstring).  ``errors_percent``: the intrinsic levels (empty: no intrinsic block, with
     ``extrinsic_deg``); ``extrinsic_deg``: the extrinsic levels (degrees; eye-to-hand only);
-    ``executor``: where the runs that are not batched go (None: a local pool on all cores);
-    ``batch``: False runs every law's runs on ``executor`` (the per-run path)."""
+    ``executor``: where the runs that are not batched go (None: a local pool on all cores); a
+    :class:`~drake_vs.studies.LocalPool` of N processes also shares the laws' batches between N
+    processes (None: the batches run in this process); ``batch``: False runs every law's runs
+    on ``executor`` (the per-run path)."""
     from drake_vs.studies import LocalPool, run_sweep
 
     extrinsic = sorted(set(float(e) for e in (extrinsic_deg or ())))
@@ -332,14 +335,13 @@ def _run_per_law(runs: list[Run], executor, progress: bool, batch: bool) -> tupl
     the batched diagram holds them (``batch``), the others together on ``executor``."""
     from drake_vs.studies import LocalPool, run_sweep
     from drake_vs.studies.batched import BatchedExecutor, all_batchable
-    from drake_vs.studies.executors import available_cores
 
     by_law: dict = {}
     for i, run in enumerate(runs):
         by_law.setdefault(run.params["law"], []).append(i)
     batched = [law for law, members in by_law.items() if batch and all_batchable([runs[i] for i in members])]
-    # the laws' batches side by side on the local pool's processes (all cores by default)
-    processes = executor.processes if isinstance(executor, LocalPool) else available_cores() if executor is None else 1
+    # the laws' batches in this process, or shared between the processes of a local pool given
+    processes = executor.processes if isinstance(executor, LocalPool) else 1
     groups = [([i for law in batched for i in by_law[law]], BatchedExecutor(max(1, min(processes, len(batched)))),
                batched)]
     rest = [law for law in by_law if law not in batched]
