@@ -201,6 +201,9 @@ def nominal_trajectory(result, run) -> dict:
     return out
 
 
+nominal_trajectory.from_poses = True  # camera trajectory only: a batched executor computes it
+
+
 @dataclass
 class RobustnessStudy:
     """The study's inputs and, once run, its records and per law and level summary."""
@@ -316,7 +319,10 @@ def run_robustness(scenario: Scenario, laws, errors_percent, trials: int, seed: 
     nominal_runs = [Run(key=f"{law}/0/0", scenario=scenario, overrides={"controller.law": law},
                         params={"law": law, **nominal_params}, metrics=nominal_trajectory)
                     for law in laws]
-    nominal = run_sweep(nominal_runs, LocalPool(1), progress=False)
+    from drake_vs.studies.batched import BatchedExecutor, all_batchable
+
+    nominal = run_sweep(nominal_runs, BatchedExecutor() if batch and all_batchable(nominal_runs) else LocalPool(1),
+                        progress=False)
     for law, record in zip(laws, nominal.records):
         if record.get("error"):
             raise ScenarioError(f"{scenario.source}: the nominal run of law {law} failed: {record['error']}")
