@@ -158,7 +158,8 @@ def build_batched_loop(scenario: Scenario, initial_poses_WC, log_poses: bool = F
         believed = [intrinsics if k is None or k == intrinsics else k for k in believed]
         if len(believed) != B:
             raise ValueError(f"build_batched_loop: {len(believed)} believed intrinsics for {B} start poses")
-        goals = [desired_measurement(geometry, p_OP, intrinsics, k) for k in believed]
+        distinct = {k: desired_measurement(geometry, p_OP, intrinsics, k) for k in dict.fromkeys(believed)}
+        goals = [distinct[k] for k in believed]
         s_star, Z_star = np.stack([g[0] for g in goals]), goals[0][1]  # Z* is the true camera's
         believed_map = [None if k is intrinsics else k for k in believed]
 
@@ -167,7 +168,8 @@ def build_batched_loop(scenario: Scenario, initial_poses_WC, log_poses: bool = F
     point_camera = builder.AddNamedSystem("batched_point_camera", BatchedPointCamera(
         p_OP, intrinsics, pose_WO, B, image_margin=sim.image_margin, believed_intrinsics=believed_map))
     if pose_law:  # each run's desired pose: the estimate from the desired image through its belief
-        desired = [desired_pose_vector(scenario, geometry, p_OP, intrinsics, k) for k in believed]
+        distinct = {k: desired_pose_vector(scenario, geometry, p_OP, intrinsics, k) for k in dict.fromkeys(believed)}
+        desired = [distinct[k] for k in believed]
         controller = builder.AddNamedSystem("batched_pose_servo", BatchedPoseServo(p_OP, believed, desired, parameters))
     else:
         controller = builder.AddNamedSystem("batched_ibvs_controller",

@@ -29,13 +29,16 @@ judge in one system each (see :mod:`drake_vs.systems.batched_camera`).
 ``BatchedIbvsController``: the sampled :class:`~drake_vs.systems.ibvs_controller.IbvsController`
 (``v = -lambda L_hat^+ (s - s*)``, every depth mode, plain or damped pseudo-inverse, speed
 limits) for B runs with one goal ``s*`` (2N, normalized), ``Z*`` (N, m), or a goal per run
-(``s*`` B x 2N, ``Z*`` B x N: runs whose controllers believe different intrinsics).  Discrete state: the held twists
-(6B, ``[v; w]`` in each camera frame, m/s and rad/s) and condition numbers (B), computed at
-initialization and at every ``k T`` from the features measured then, for the runs still active.
+(``s*`` B x 2N, ``Z*`` B x N: runs whose controllers believe different intrinsics).  Discrete
+state: the held twists (6B, ``[v; w]`` in each camera frame, m/s and rad/s) and condition
+numbers (B), computed at initialization and at every ``k T`` from the features measured then,
+for the runs still active.
 
 ``BatchedRunJudge``: the :class:`~drake_vs.systems.run_judge.RunJudge`'s visual checks for B
-runs (one ``s*`` for all, or one per run), in its order (non-finite, features lost, camera retreat, converged, local minimum,
-singular), at every ``k T``.  Its discrete state per run (see :data:`JUDGE_COLUMNS`) says
+runs (one ``s*`` for all, or one per run), in its order (non-finite, features lost, camera
+retreat, converged, local minimum, singular; for a pose law: non-finite, features lost, camera
+retreat, pose invalid, law error non-finite, converged on the law's error, singular), at every
+``k T``.  Its discrete state per run (see :data:`JUDGE_COLUMNS`) says
 whether the run is still ``active`` (the output the other systems mask with), how it ended
 (:data:`VERDICT_CODES`) and when, and what the reason names (errors, twist, condition, depths,
 visibility).  Unlike the RunJudge it updates state (a discrete update at ``k T``, simultaneous
