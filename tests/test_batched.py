@@ -519,6 +519,6 @@ def test_batches_shared_between_processes_give_the_in_process_records(monkeypatc
     assert len({r["worker"] for r in small.records}) == 1
     monkeypatch.setattr(batched, "MIN_SPAWNED_COST", 0)
     shared = run_sweep(runs, BatchedExecutor(processes=2), progress=False)
-    assert shared.executor == "batched diagrams on 2 processes"
+    assert shared.executor == "batched diagrams on up to 2 processes"
     assert [comparable(r) for r in shared.records] == [comparable(r) for r in here.records]
     assert len({r["worker"] for r in shared.records}) == 2  # this process and a spawned one

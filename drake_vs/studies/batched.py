@@ -390,7 +390,7 @@ class BatchedExecutor:
 
     def describe(self) -> str:
         return "batched diagram (in-process)" if self.processes == 1 else \
-            f"batched diagrams on {self.processes} processes"
+            f"batched diagrams on up to {self.processes} processes"
 
     def map_tasks(self, tasks):
         for index, (texts, runs) in enumerate(tasks):
