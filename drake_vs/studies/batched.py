@@ -45,6 +45,7 @@ and ``believed_intrinsics``.  Other metrics make their runs go one by one.
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from dataclasses import dataclass
@@ -334,8 +335,8 @@ class PoseLog:
         self.t, self.pose_WC, self.p_OP = t, pose_WC, p_OP
         self.pose_WO = np.broadcast_to(pose_WO, pose_WC.shape)
 
-    @property
-    def pose_CO(self) -> np.ndarray:
+    @functools.cached_property
+    def pose_CO(self) -> np.ndarray:  # computed once (a metric reads it several times)
         return relative_pose_vectors(self.pose_WC, self.pose_WO)
 
     @property

@@ -323,11 +323,13 @@ class BatchedPoseServo(LeafSystem):
         valid = np.zeros(B, dtype=bool)
         if len(rows) == 0:
             return poses, valid
-        uv = self.pixels(features)
-        visible = np.asarray(visible).reshape(B, n) > 0.5
-        xy = np.matmul(uv - self._c[:, None, :], self._K2_inverse_T)
-        usable = visible & np.isfinite(uv).all(axis=2)
-        common = usable.all(axis=1) & (self.geometry.kind == "coplanar") & (self._native is not None)
+        # Only the rows asked for (the active runs), each computed as the single run does.
+        c = self._c[rows][:, None, :]
+        uv = np.matmul(np.asarray(features).reshape(B, n, 2)[rows], self._K2_T[rows]) + c
+        seen = np.asarray(visible).reshape(B, n)[rows] > 0.5
+        xy = np.matmul(uv - c, self._K2_inverse_T[rows])
+        common = (seen & np.isfinite(uv).all(axis=2)).all(axis=1)
+        common &= (self.geometry.kind == "coplanar") & (self._native is not None)
         d = xy - xy.sum(axis=1, keepdims=True) / n  # _flatness, per run
         sxx, sxy, syy = (d[:, :, 0] * d[:, :, 0]).sum(1), (d[:, :, 0] * d[:, :, 1]).sum(1), (d[:, :, 1] * d[:, :, 1]).sum(1)
         half_trace, gap = 0.5 * (sxx + syy), np.hypot(0.5 * (sxx - syy), sxy)
@@ -336,38 +338,39 @@ class BatchedPoseServo(LeafSystem):
             flatness = np.where(largest > 0, np.sqrt(smallest / largest), 0.0)
         common &= flatness > self.options.collinearity_tolerance
         g, o = self.geometry, self.options
-        common_rows = rows[common[rows]].tolist()
-        other_rows = rows[~common[rows]].tolist()
+        common_at = np.flatnonzero(common)  # positions in rows
+        other_at = np.flatnonzero(~common).tolist()
         # The linear starts: four points on arrays (homography_starts), else one by one.
-        ok, R0s, p0s = [False] * len(common_rows), None, None
-        if n == 4 and self.fast_start and common_rows:
-            good, R0s, p0s = homography_starts(g, xy[common_rows])
+        ok, R0s, p0s = [False] * len(common_at), None, None
+        if n == 4 and self.fast_start and len(common_at):
+            good, R0s, p0s = homography_starts(g, xy[common_at])
             if R0s is not None:
                 ok, R0s, p0s = good.tolist(), list(R0s), list(p0s)
-        refine, points, K2 = self._native.refine_pose if self._native is not None else None, g.points, self._K2_list
+        refine, points = self._native.refine_pose if self._native is not None else None, g.points
+        K2 = self._K2_list
         limits = (int(o.max_iterations), float(o.tolerance), float(o.min_depth), float(o.relative_cost_tolerance))
         max_rms, isfinite = math.inf if o.max_rms is None else float(o.max_rms), math.isfinite
-        xy_rows = list(xy)
+        xy_at, row_of = list(xy), rows.tolist()
         refined, R_refined, p_refined = [], [], []
-        for i, b in enumerate(common_rows):  # the Gauss-Newton refinement: the compiled kernel, per run
+        for i, j in enumerate(common_at.tolist()):  # the Gauss-Newton refinement: the compiled kernel, per run
             if ok[i]:
                 R0, p0 = R0s[i], p0s[i]
             else:
-                status, R0, p0 = self._native.homography_pose(xy_rows[b], g.plane_coordinates, float(g.plane_scale),
+                status, R0, p0 = self._native.homography_pose(xy_at[j], g.plane_coordinates, float(g.plane_scale),
                                                               g.plane_basis, g.centroid)
                 if status != 0:
-                    other_rows.append(b)
+                    other_at.append(j)
                     continue
-            R_b, p_b, rms, _, converged, reason, _, _ = refine(R0, p0, points, xy_rows[b], K2[b], *limits)
+            R_b, p_b, rms, _, converged, reason, _, _ = refine(R0, p0, points, xy_at[j], K2[row_of[j]], *limits)
             if reason == 0 and converged and isfinite(rms) and rms <= max_rms:
-                refined.append(b)
+                refined.append(row_of[j])
                 R_refined.append(R_b)
                 p_refined.append(p_b)
             else:
-                other_rows.append(b)
-        for b in other_rows:  # the single estimate, whose result (and reason) is the reference
-            single = estimate_pose(uv[b].reshape(-1), visible[b].astype(float), self.target, self.believed[b],
-                                   None, o)
+                other_at.append(j)
+        for j in other_at:  # the single estimate, whose result (and reason) is the reference
+            b = row_of[j]
+            single = estimate_pose(uv[j].reshape(-1), seen[j].astype(float), self.target, self.believed[b], None, o)
             poses[b], valid[b] = single.pose_CO, single.valid
         if refined:
             poses[refined, :4] = _quaternion_from_rotation(np.array(R_refined))
@@ -443,9 +446,10 @@ class BatchedPoseServo(LeafSystem):
         return twists, conditions, errors
 
     def _calc_law(self, context, value):
-        features = self.features_input.Eval(context)
-        visible = self.visible_input.Eval(context)
-        rows = np.flatnonzero(self.active_input.Eval(context) > 0.5)
+        # the inputs' values as views (EvalBasicVector: no copy; only read here)
+        features = self.features_input.EvalBasicVector(context).get_value()
+        visible = self.visible_input.EvalBasicVector(context).get_value()
+        rows = np.flatnonzero(self.active_input.EvalBasicVector(context).get_value() > 0.5)
         poses, valid = self.estimate(features, visible, rows)
         twists, conditions, errors = self.law(poses, valid, rows)
         value.set_value((twists, conditions, errors, valid.astype(float), rows))
