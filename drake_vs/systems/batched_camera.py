@@ -125,10 +125,10 @@ class BatchedFreeCamera(LeafSystem):
         dt = context.get_time() - held[-1]
         if dt == 0.0:
             return poses.copy()
-        active = self.active_input.Eval(context) > 0.5
+        active = self.active_input.EvalBasicVector(context).get_value() > 0.5
         out = poses.copy()
         if active.any():
-            twists = self.camera_twist_input.Eval(context).reshape(-1, 6)[active]
+            twists = self.camera_twist_input.EvalBasicVector(context).get_value().reshape(-1, 6)[active]
             q, p = exp_pose_increments(twists, dt)
             out[active] = compose_poses(poses[active], q, p)
         return out
@@ -211,5 +211,5 @@ class BatchedPointCamera(LeafSystem):
         return xy, Z, visible
 
     def _calc_projection(self, context, value):
-        xy, Z, visible = self.project(self.camera_pose_input.Eval(context))
+        xy, Z, visible = self.project(self.camera_pose_input.EvalBasicVector(context).get_value())
         value.set_value((xy.reshape(-1), Z.reshape(-1), visible.reshape(-1).astype(float)))

@@ -267,11 +267,11 @@ class BatchedRunJudge(LeafSystem):
             return
         n, b, c, rules = self.num_points, self.batch, self.col, self.rules
         t = context.get_time()
-        s = self.features_input.Eval(context).reshape(b, 2 * n)[active]
-        Z = self.depths_input.Eval(context).reshape(b, n)[active]
-        twist = self.camera_twist_input.Eval(context).reshape(b, 6)[active]
-        visible = self.visible_input.Eval(context).reshape(b, n)[active]
-        condition = self.interaction_condition_input.Eval(context)[active]
+        s = self.features_input.EvalBasicVector(context).get_value().reshape(b, 2 * n)[active]
+        Z = self.depths_input.EvalBasicVector(context).get_value().reshape(b, n)[active]
+        twist = self.camera_twist_input.EvalBasicVector(context).get_value().reshape(b, 6)[active]
+        visible = self.visible_input.EvalBasicVector(context).get_value().reshape(b, n)[active]
+        condition = self.interaction_condition_input.EvalBasicVector(context).get_value()[active]
         e = s - (self.desired_features[active] if self.desired_features.ndim == 2 else self.desired_features)
         error2 = np.einsum("bi,bi->b", e, e)
         twist2 = np.einsum("bi,bi->b", twist, twist)
@@ -300,9 +300,9 @@ class BatchedRunJudge(LeafSystem):
         decide(visible.min(axis=1) < 0.5, LOST)
         decide(depth_max > self.depth_limits[active], RETREAT)
         if self.pose_law:
-            law_error = self.law_error_input.Eval(context).reshape(b, 6)[active]
+            law_error = self.law_error_input.EvalBasicVector(context).get_value().reshape(b, 6)[active]
             law_error2 = np.einsum("bi,bi->b", law_error, law_error)
-            decide(self.pose_valid_input.Eval(context)[active] < 0.5, POSE_INVALID)
+            decide(self.pose_valid_input.EvalBasicVector(context).get_value()[active] < 0.5, POSE_INVALID)
             decide(~np.isfinite(law_error2), LAW_NON_FINITE)
             decide(np.isfinite(condition) & (law_error2 < rules.tolerance * rules.tolerance), CONVERGED)
             rows[:, c["law_error2"]] = law_error2
