@@ -49,7 +49,7 @@ def test_exact_pixels_give_the_pose(rng, name, intrinsics):
         estimate = estimate_pose(_pixels(T_CO, points, intrinsics), None, target, intrinsics)
         assert estimate.valid, estimate.reason
         kind = target.geometry().kind
-        assert estimate.start == ("homography" if kind == "coplanar" else "p3p" if len(points) == 4 else "epnp")
+        assert estimate.start == ("homography" if kind == "coplanar" else "p3p" if len(points) <= 5 else "epnp")
         position, rotation = _errors(estimate, T_CO)
         assert position < 1e-9 and rotation < 1e-9
         assert estimate.rms < 1e-9

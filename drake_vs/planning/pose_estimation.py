@@ -2,8 +2,8 @@
 section 6.4.1: "the pose of the object ... by employing the homography matrix").
 
 A thin adapter on the project's pose estimator (:func:`drake_vs.pose.estimate_pose`: a planar
-homography for a coplanar object, EPnP for 5 or more non-coplanar points, every P3P solution for
-4, refined by Gauss-Newton on the pixel reprojection error), applied frame by frame with each frame warm-started from the previous
+homography for a coplanar object, EPnP for 6 or more non-coplanar points, every P3P solution for
+4 or 5, refined by Gauss-Newton on the pixel reprojection error), applied frame by frame with each frame warm-started from the previous
 one's estimate (as a tracker does; the linear start when the warm one fails).
 """
 

@@ -6,12 +6,14 @@ pose as on a real robot), checks the input, starts from a linear solution (plana
 for a coplanar target, EPnP otherwise) or from a previous estimate (warm start, as a tracker
 does), and refines by Gauss-Newton on the pixel reprojection error.
 
-Four non-coplanar points skip EPnP (its 8 x 12 system has a 4-dimensional null space, and its
-weights often converge to a wrong pose): every P3P solution of the four point triples
-(:mod:`~drake_vs.pose.p3p`) is ranked by its reprojection error over the four points, the best
-``starts`` distinct ones are refined a few iterations, and the lowest RMS is refined to
-convergence (the ``p3p`` start).  The same multi-start backs up a non-coplanar estimate from EPnP
-(5 or more points) or from a warm start whose RMS exceeds ``retry_rms``: the lower RMS wins.
+Four or five non-coplanar points skip EPnP (their 8 x 12 and 10 x 12 systems have a 4- and a
+2-dimensional null space for exact pixels, in an arbitrary basis: with 4 points its weights
+often converge to a wrong pose, with 5 the start depends on the last bits of the basis): every
+P3P solution of the point triples (:mod:`~drake_vs.pose.p3p`) is ranked by its reprojection
+error over all the points, the best ``starts`` distinct ones are refined a few iterations, and
+the lowest RMS is refined to convergence (the ``p3p`` start).  The same multi-start backs up a
+non-coplanar estimate from EPnP (6 or more points) or from a warm start whose RMS exceeds
+``retry_rms``: the lower RMS wins.
 (benchmarks/pose_minima.py counts the wrong minima on random views.)
 
 An estimate is invalid, with its reason, when: fewer than 4 points are usable (flagged valid
@@ -32,6 +34,11 @@ from drake_vs.features.rotation import quaternion_from_rotation_matrix, rotation
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.pose.linear import LinearStartError, epnp_pose, homography_pose
 from drake_vs.pose.p3p import distinct, ranked_starts
+
+#: Non-coplanar targets of up to this many points start from P3P, not EPnP (see the module
+#: docstring; benchmarks/pose_minima.py: 0 wrong minima either way on 300 five-point views at 0.3
+#: and 1 px, and the cold estimate 360 -> 172 us).
+MAX_P3P_POINTS = 5
 from drake_vs.pose.refine import refine_pose
 from drake_vs.pose.target import PoseTarget
 
@@ -56,13 +63,14 @@ class EstimatorOptions:
         collinearity_tolerance: relative second singular value below which the centred image
             points are a line.
         max_rms: bound on the reprojection RMS (px) of a valid estimate, or None.
-        starts: for 4 non-coplanar points, how many of the best distinct P3P starts (ranked by
-            their reprojection error over the 4 points) are refined; the lowest RMS wins.
+        starts: for 4 or 5 non-coplanar points, how many of the best distinct P3P starts
+            (ranked by their reprojection error over all the points) are refined; the lowest
+            RMS wins.
         start_iterations: Gauss-Newton iterations on each of those starts before the best one
             is refined to convergence.
         exact_rms: px: a start refined below this RMS is taken at once (exact pixels: no other
             start can do better).
-        retry_rms: px: a non-coplanar estimate refined from a warm start or from EPnP (5 or
+        retry_rms: px: a non-coplanar estimate refined from a warm start or from EPnP (6 or
             more points) whose RMS exceeds this also runs the P3P multi-start, and the lower
             RMS wins; at or below it the estimate is kept without trying other starts (the
             tracker's case).  Raise it where a calibration error leaves every estimate's RMS
@@ -156,9 +164,10 @@ def estimate_pose(pixels, valid, target: PoseTarget, intrinsics: CameraIntrinsic
         start = "warm"
         if not _acceptable(result, options):
             result = None
-    if result is None and not (geometry.kind == "general" and len(xy) == 4):
-        # A 4-point non-coplanar target skips EPnP: its 8 x 12 system has a 4-dimensional null
-        # space, in which EPnP's weights can converge to a wrong pose; P3P below finds them all.
+    if result is None and not (geometry.kind == "general" and len(xy) <= MAX_P3P_POINTS):
+        # 4 or 5 non-coplanar points skip EPnP: their 2k x 12 system has a 4- or 2-dimensional
+        # null space, in whose arbitrary basis EPnP's weights can converge to a wrong pose (4) or
+        # to a start that depends on rounding (5); P3P below finds every pose of each triple.
         try:
             R, p = homography_pose(geometry, xy) if geometry.kind == "coplanar" else epnp_pose(geometry, xy)
         except (LinearStartError, np.linalg.LinAlgError) as error:

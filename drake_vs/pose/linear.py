@@ -125,12 +125,13 @@ def procrustes(points_O, points_C):
 def epnp_pose(geometry: TargetGeometry, xy):
     """``(R_CO, p_CO)`` of a non-coplanar target (k >= 4 points) from normalized points (k, 2).
 
-    With the compiled kernels (and SciPy's LAPACK registered) and 6 or more points it runs in C++
-    (src/epnp.hpp: the same steps, its eigenvectors from the same dsyevd; equal to rounding:
-    5e-10 on random views).  With 4 or 5 points the 2k x 12 system has a null space of dimension
-    4 or 2 for exact pixels, whose basis LAPACK picks by the last bits of ``M^T M`` (NumPy's syrk
-    here, a plain sum there): the compiled start would be another start (of 450 five-point views,
-    one ended from another kind of start and one 2.5e-8 away), so those stay on :func:`epnp_pose_python`, the reference."""
+    With the compiled kernels (and SciPy's LAPACK registered) and 6 or more points (all the
+    pose estimate asks EPnP for: 4 and 5 points start from P3P) it runs in C++ (src/epnp.hpp: the
+    same steps, its eigenvectors from the same dsyevd; equal to rounding: 5e-10 on random views).
+    With 4 or 5 points the 2k x 12 system has a null space of dimension 4 or 2 for exact pixels,
+    whose basis LAPACK picks by the last bits of ``M^T M`` (NumPy's syrk here, a plain sum there):
+    the compiled start would be another start (of 450 five-point views, one ended from another
+    kind of start and one 2.5e-8 away), so those stay on :func:`epnp_pose_python`, the reference."""
     native = kernels.active()
     if native is not None and native.uses_scipy_lapack() and len(xy) >= COMPILED_EPNP_POINTS:
         status, R_CO, p_CO = native.epnp_pose(geometry.points, geometry.alphas, geometry.control_distances,
