@@ -449,19 +449,21 @@ def test_pose_laws_that_are_not_batched_say_why():
     pbvs = scenario_with(TUTORIAL, **{"controller.law": "pbvs"})
     assert batchable(scenario_with(pbvs, **{"controller.pose_source": "true"})) == \
         "its pose law uses the true pose (controller.pose_source: true)"
-    assert batchable(scenario_with(pbvs, **{"controller.depth": "desired"})) == "its pose law's depth mode is desired"
-    assert batchable(scenario_with(pbvs, **{"controller.pbvs_translation": "target_in_camera"})) == \
-        "its pbvs translation is target_in_camera"
+    assert batchable(scenario_with(pbvs, **{"controller.depth": "mean"})) == "its pose law's depth mode is mean"
+    assert batchable(scenario_with(pbvs, **{"controller.pbvs_translation": "target_in_camera"})) is None
+    hybrid = scenario_with(TUTORIAL, **{"controller.law": "hybrid"})
+    assert batchable(scenario_with(hybrid, **{"controller.reference_point": 2})) == \
+        "its hybrid reference point is a target point"
     assert batchable(scenario_with(TUTORIAL, **{"controller.law": "partitioned"})) == "its law is partitioned"
 
 
 def test_the_batched_linear_pose_starts_are_the_single_ones(rng):
     """The four-point homography starts on arrays against the single homography_pose (to
-    rounding), their nearest rotations against the SVD's, and the hybrid condition bound."""
+    rounding), and their nearest rotations against the SVD's."""
     from drake_vs.pose import PoseTarget
     from drake_vs.pose.linear import homography_pose_python, nearest_rotation
     from drake_vs.se3 import rotation_matrix_from_quaternion
-    from drake_vs.systems.batched_pose_servo import _condition_bounds, homography_starts, nearest_rotations
+    from drake_vs.systems.batched_pose_servo import homography_starts, nearest_rotations
 
     geometry = PoseTarget(P_OP).geometry(None)
     B = 40
@@ -480,16 +482,60 @@ def test_the_batched_linear_pose_starts_are_the_single_ones(rng):
     nearest = nearest_rotations(M)
     for b in range(B):
         np.testing.assert_allclose(nearest[b], nearest_rotation(M[b]), atol=1e-13)
-    L = np.zeros((B, 6, 6))
-    a = rng.uniform(0.5, 3.0, B)
-    L[:, [0, 1, 2], [0, 1, 2]] = -a[:, None]
-    L[:, 0, 2], L[:, 1, 2] = rng.normal(size=B), rng.normal(size=B)
-    L[:, :3, 3:] = rng.normal(size=(B, 3, 3))
-    L[:, 3:, 3:] = np.eye(3) + 0.3 * rng.normal(size=(B, 3, 3))
-    bound = _condition_bounds(L, a, L[:, 0, 2], L[:, 1, 2])
-    assert (bound >= np.linalg.cond(L) * (1 - 1e-12)).all()
-    L[0, 3:, 3:] = 0.0  # singular: the exact (infinite) condition
-    assert not np.isfinite(_condition_bounds(L, a, L[:, 0, 2], L[:, 1, 2])[0])
+
+
+@pytest.mark.parametrize("configuration", [dict(law="pbvs"), dict(law="pbvs", depth_mode="desired"),
+                                           dict(law="pbvs", pbvs_translation="target_in_camera"),
+                                           dict(law="hybrid"), dict(law="hybrid", depth_mode="mean"),
+                                           dict(law="pbvs", max_linear_speed=0.02, discretization="exact_hold")],
+                         ids=lambda c: ",".join(f"{k}={v}" for k, v in c.items()))
+def test_the_batched_pose_law_is_the_servo_controllers_per_run(rng, configuration):
+    """BatchedPoseServo.law on B random poses (some invalid, some runs inactive) against the
+    single ServoController's law and feature_error on each run's pose, its inputs fixed by port
+    name: the same twist, condition and error (bit for bit with the compiled law; to 1e-12 on
+    the Python path); an inactive run keeps zeros and an infinite condition."""
+    from drake_vs import kernels
+    from drake_vs.features import ServoParameters
+    from drake_vs.intrinsics import CameraIntrinsics
+    from drake_vs.systems.batched_pose_servo import BatchedPoseServo
+    from drake_vs.systems.servo_controller import ServoController
+
+    parameters = ServoParameters(gain=0.6, period=0.04, **configuration)
+    B, n = 12, len(P_OP)
+    K = CameraIntrinsics(800.0, 800.0, 319.5, 239.5, 640, 480)
+    desired = _random_poses(rng, B)
+    desired[:, 6] += 0.8
+    poses = _random_poses(rng, B)
+    poses[:, 6] += 0.9
+    valid = rng.uniform(size=B) > 0.2
+    rows = np.flatnonzero(rng.uniform(size=B) > 0.25)
+    for python in (False, True):
+        with kernels.python_only() if python else contextlib.nullcontext():
+            batch = BatchedPoseServo(P_OP, [K] * B, desired, parameters)
+            single = ServoController(n, parameters, target_points=P_OP)
+        assert (batch._law_kernel is None) == python
+        twists, conditions, errors = batch.law(poses, valid, rows)
+        context = single.CreateDefaultContext()
+        for name, value in (("features", np.zeros(2 * n)), ("depths", np.ones(n)), ("desired_features", np.zeros(2 * n)),
+                            ("desired_depths", np.ones(n)), ("feature_valid", np.ones(n))):
+            single.GetInputPort(name).FixValue(context, value)
+        for b in range(B):
+            if b not in rows:
+                assert not twists[b].any() and not errors[b].any() and conditions[b] == np.inf
+                continue
+            single.GetInputPort("pose_CO").FixValue(context, poses[b])
+            single.GetInputPort("pose_valid").FixValue(context, [float(valid[b])])
+            single.GetInputPort("desired_pose_CO").FixValue(context, desired[b])
+            twist, condition = single.compute_law(context)
+            error = single.feature_error_output.Eval(context)
+            if python:
+                np.testing.assert_allclose(twists[b], twist, rtol=1e-12, atol=1e-15)
+                np.testing.assert_allclose(errors[b], error, rtol=1e-12, atol=1e-15)
+            else:
+                np.testing.assert_array_equal(twists[b], twist)
+                np.testing.assert_array_equal(errors[b], error)
+            assert conditions[b] == pytest.approx(condition, rel=1e-12)
+            assert valid[b] or (conditions[b] == np.inf and not twists[b].any())
 
 
 def test_a_batch_member_is_the_scenario_with_its_calibration_error():

@@ -22,20 +22,13 @@ the :class:`~drake_vs.systems.batched_camera.BatchedPointCamera` gives them), ``
 pose ``X_CO`` from them (``estimate_pose`` with ``K_b``, a cold start at every sample: the
 homography of the coplanar target, then Gauss-Newton, each step the compiled kernel the single
 estimate calls), and the law's closed form against the run's desired pose ``X_C*O`` (B x 7, the
-estimate from the desired image: :func:`~drake_vs.loops.parts.desired_pose_vector`):
-
-* pbvs (``camera_in_desired``): ``e = (p_C*C, theta u of R_C*C)``, ``v = -lambda R_C*C^T p_C*C``,
-  ``w = -lambda theta u``, cond(L) = (theta/2) / sin(theta/2);
-* hybrid (2.5-D, the target's centroid): ``e = (x - x*, y - y*, log(Z/Z*), theta u)``,
-  ``w = -lambda theta u``, ``v = -L_v^-1 (lambda e_t + L_w w)``; its ``interaction_condition``
-  is cond(L) where it may reach the judge's singular bound, else an upper bound of it (see
-  :func:`_condition_bounds`: only the judge reads it, and only against that bound).
-
-(:mod:`drake_vs.features.pose`, :mod:`drake_vs.features.hybrid`: the same scalar formulas,
-applied to arrays of B.)  A run whose estimate is not the common case (a lost point, a
-degenerate view, a refinement that stops early) gets the single ``estimate_pose``'s result;
-an invalid pose commands a zero twist with an infinite condition and a zero error, as the
-ServoController does.
+estimate from the desired image: :func:`~drake_vs.loops.parts.desired_pose_vector`), the
+ServoController's: ``kernels.pose_law``'s compiled ``PoseLaw`` looped over the active runs in
+C++ (``batch_update``: each run's twist, condition and error the single law's bits), the Python
+law run by run without the kernels.  Its configurations: :func:`pose_law_batchable`.  A run
+whose estimate is not the common case (a lost point, a degenerate view, a refinement that stops
+early) gets the single ``estimate_pose``'s result; an invalid pose commands a zero twist with an
+infinite condition and a zero error, as the ServoController does.
 
 Outputs: ``camera_twist`` (6B, ``[v; w]`` in each camera frame, m/s and rad/s) and
 ``interaction_condition`` (B): discrete state, computed at initialization and at every ``k T``
@@ -53,61 +46,30 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_vs import kernels
 from drake_vs.control_law import DepthMode, PseudoInverse
-from drake_vs.features import Law, ServoParameters
-from drake_vs.features.laws import Discretization, Form
-from drake_vs.features.pose import PbvsTranslation
-from drake_vs.features.rotation import _SMALL_ANGLE_SQUARED
+from drake_vs.features import Goal, Law, Measurement, ServoParameters, feature_set_for, servo_law
+from drake_vs.features.base import FeatureUnavailable
+from drake_vs.features.laws import Form
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.pose import EstimatorOptions, PoseTarget, estimate_pose
-from drake_vs.systems.run_judge import SINGULAR_CONDITION
 
 
 def pose_law_batchable(parameters: ServoParameters) -> str | None:
-    """None when :class:`BatchedPoseServo` computes this law, else why not."""
+    """None when :class:`BatchedPoseServo` computes this law, else why not: the closed forms
+    of pbvs (depth modes current and desired) and hybrid (a reference point that is not one of
+    the target points: that one reads its image features), as ``kernels.pose_law`` compiles them."""
     p = parameters
     checks = (
         (p.law in (Law.PBVS, Law.HYBRID), f"its law is {p.law.value}"),
         (p.form is Form.CLOSED and p.pseudo_inverse is PseudoInverse.PLAIN, "its pose law is not the closed form"),
-        (p.depth_mode is DepthMode.CURRENT, f"its pose law's depth mode is {p.depth_mode.value}"),
-        (p.discretization is Discretization.CONTINUOUS, f"its pose law's discretization is {p.discretization.value}"),
-        (p.max_linear_speed is None and p.max_angular_speed is None, "its pose law has speed limits"),
-        (p.law is not Law.PBVS or p.pbvs_translation is PbvsTranslation.CAMERA_IN_DESIRED,
-         f"its pbvs translation is {p.pbvs_translation.value}"),
-        (p.law is not Law.HYBRID or p.reference_point is None, "its hybrid reference point is not the centroid"),
+        (p.law is not Law.PBVS or p.depth_mode in (DepthMode.CURRENT, DepthMode.DESIRED),
+         f"its pose law's depth mode is {p.depth_mode.value}"),
+        (p.law is not Law.HYBRID or not isinstance(p.reference_point, int),
+         "its hybrid reference point is a target point"),
     )
     for ok, why in checks:
         if not ok:
             return why
     return None
-
-
-# -- the scalar formulas of drake_vs.features.rotation, on arrays (one entry per run)
-
-def _quaternion_product(w1, x1, y1, z1, w2, x2, y2, z2):
-    return (w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2)
-
-
-def _theta_u(w, x, y, z):
-    """theta u (3 arrays) of quaternions (``theta_u_from_quaternion``)."""
-    flip = w < 0
-    w, x, y, z = (np.where(flip, -c, c) for c in (w, x, y, z))
-    s2 = x * x + y * y + z * z
-    small = s2 < _SMALL_ANGLE_SQUARED
-    s = np.sqrt(np.where(small, 1.0, s2))
-    k = np.where(small, (2.0 / w) * (1.0 - s2 / (3.0 * w * w)), 2.0 * np.arctan2(s, w) / s)
-    return k * x, k * y, k * z
-
-
-def _rotation(w, x, y, z):
-    """(B, 3, 3) rotations of quaternions (``rotation_from_quaternion``)."""
-    s = 2.0 / (w * w + x * x + y * y + z * z)
-    xs, ys, zs = x * s, y * s, z * s
-    wx, wy, wz = w * xs, w * ys, w * zs
-    xx, xy, xz = x * xs, x * ys, x * zs
-    yy, yz, zz = y * ys, y * zs, z * zs
-    return np.stack([1.0 - (yy + zz), xy - wz, xz + wy, xy + wz, 1.0 - (xx + zz), yz - wx,
-                     xz - wy, yz + wx, 1.0 - (xx + yy)], axis=1).reshape(-1, 3, 3)
 
 
 def _quaternion_from_rotation(R):
@@ -132,29 +94,6 @@ def _quaternion_from_rotation(R):
         rows = k == case
         q[rows] = np.stack(values, axis=1)[rows]
     return np.where(q[:, :1] < 0, -q, q)
-
-
-def _transform_point(pose, p):
-    """``R p + t`` (B, 3) for pose vectors (B, 7) and one point p (3,) (``transform_point``)."""
-    w, x, y, z, tx, ty, tz = pose.T
-    a, b, c = (float(v) for v in p)
-    k = 2.0 / (w * w + x * x + y * y + z * z)
-    cx, cy, cz = y * c - z * b, z * a - x * c, x * b - y * a
-    dx, dy, dz = y * cz - z * cy, z * cx - x * cz, x * cy - y * cx
-    return np.stack([a + k * (w * cx + dx) + tx, b + k * (w * cy + dy) + ty, c + k * (w * cz + dz) + tz], axis=1)
-
-
-def _theta_u_interactions(a, b, c):
-    """(B, 3, 3) ``L_thetau`` of theta-u vectors (``theta_u_interaction``'s entries, written out)."""
-    t2 = a * a + b * b + c * c
-    small = t2 < 1e-4
-    safe = np.where(small, 1.0, t2)
-    h = 0.5 * np.sqrt(safe)
-    k = np.where(small, 1.0 / 12.0 + t2 * (1.0 / 720.0 + t2 / 30240.0), (1.0 - h * np.cos(h) / np.sin(h)) / safe)
-    ha, hb, hc = 0.5 * a, 0.5 * b, 0.5 * c
-    kab, kac, kbc = k * a * b, k * a * c, k * b * c
-    return np.stack([1.0 + k * (a * a - t2), kab - hc, kac + hb, kab + hc, 1.0 + k * (b * b - t2), kbc - ha,
-                     kac - hb, kbc + ha, 1.0 + k * (c * c - t2)], axis=1).reshape(-1, 3, 3)
 
 
 _NEXT, _AFTER = np.array([1, 2, 0]), np.array([2, 0, 1])
@@ -229,32 +168,6 @@ def homography_starts(geometry, xy):
     return ok, R_CO, p_CO
 
 
-def _condition_bounds(L, a, b, c):
-    """(R,) cond(L) of the hybrid law's block-triangular L (R, 6, 6) (``L_v`` with ``-a`` on its
-    diagonal and ``b``, ``c`` above it, then ``L_w``, ``L_thetau``), or the upper bound
-    ``|L|_F |L^-1|_F`` of it where that bound is below :data:`SINGULAR_CONDITION` / 10: the
-    condition is only compared with SINGULAR_CONDITION (the judge's singular verdict; a finite
-    value: the law acts), and L^-1 has a closed form, where the SVD of each L costs ten times
-    more.  The exact value (SVD) elsewhere."""
-    C = L[:, 3:, 3:]
-    P, Q = C[:, :, _NEXT], C[:, :, _AFTER]
-    cofactor = P[:, _NEXT, :] * Q[:, _AFTER, :] - P[:, _AFTER, :] * Q[:, _NEXT, :]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        C_inverse = cofactor.transpose(0, 2, 1) / (C[:, :, 0] * cofactor[:, :, 0]).sum(axis=1)[:, None, None]
-        A_inverse = np.zeros((len(L), 3, 3))
-        A_inverse[:, 0, 0] = A_inverse[:, 1, 1] = A_inverse[:, 2, 2] = -1.0 / a
-        A_inverse[:, 0, 2], A_inverse[:, 1, 2] = -b / (a * a), -c / (a * a)
-        corner = A_inverse @ L[:, :3, 3:] @ C_inverse
-        inverse2 = (A_inverse ** 2).sum(axis=(1, 2)) + (C_inverse ** 2).sum(axis=(1, 2)) + (corner ** 2).sum(axis=(1, 2))
-        bound = np.sqrt((L * L).sum(axis=(1, 2)) * inverse2)
-    exact = ~(bound < 0.1 * SINGULAR_CONDITION)
-    if exact.any():
-        sigma = np.linalg.svd(L[exact], compute_uv=False)
-        with np.errstate(divide="ignore"):
-            bound[exact] = np.where(sigma[:, -1] > 0, sigma[:, 0] / sigma[:, -1], np.inf)
-    return bound
-
-
 class BatchedPoseServo(LeafSystem):
     """See the module docstring.  ``p_OP`` (N, 3) m in O; ``believed`` the B intrinsics the
     runs' controllers believe; ``desired_poses_CO`` (B, 7) their ``X_C*O``; ``parameters`` a
@@ -286,11 +199,10 @@ class BatchedPoseServo(LeafSystem):
         #: Four points: the homography starts computed on arrays (:func:`homography_starts`);
         #: False: the compiled single-view homography for each run.
         self.fast_start = True
-        if parameters.law is Law.HYBRID:
-            self._reference = self.target.p_OP.mean(axis=0)
-            p_DP = _transform_point(self.desired_poses_CO, self._reference)
-            self._Z_star = p_DP[:, 2]
-            self._x_star, self._y_star = p_DP[:, 0] / p_DP[:, 2], p_DP[:, 1] / p_DP[:, 2]
+        # The law: kernels.pose_law's PoseLaw (batch_update), else the Python law per run.
+        self._feature_set = feature_set_for(parameters, None, None, self.target.p_OP)
+        self._law_kernel = (kernels.pose_law(n, parameters, self.target.p_OP)
+                            if native is not None and not isinstance(parameters.reference_point, int) else None)
         self.features_input = self.DeclareVectorInputPort("features", 2 * n * b)
         self.visible_input = self.DeclareVectorInputPort("visible", n * b)
         self.active_input = self.DeclareVectorInputPort("active", b)
@@ -390,59 +302,27 @@ class BatchedPoseServo(LeafSystem):
     def law(self, poses, valid, rows):
         """``(twists (B, 6), conditions (B), errors (B, 6))`` of the law on the poses (rows
         ``rows`` only; the others and the invalid poses: zero twist and error, infinite
-        condition)."""
+        condition), each row the single ServoController's: the compiled ``PoseLaw`` looped over
+        the runs in C++ (the single law's bits), or the Python law run by run without the kernels."""
         B = self.batch
         twists, errors = np.zeros((B, 6)), np.zeros((B, 6))
         conditions = np.full(B, np.inf)
-        acting = np.zeros(B, dtype=bool)
-        acting[rows] = True
-        acting &= valid
-        if not acting.any():
+        if self._law_kernel is not None:
+            active = np.zeros(B)
+            active[rows] = 1.0
+            self._law_kernel.batch_update(poses, valid.astype(float), self.desired_poses_CO, active, twists, conditions,
+                                          errors)
             return twists, conditions, errors
-        pose, desired = poses[acting], self.desired_poses_CO[acting]
-        gain = self.parameters.gain
-        if self.parameters.law is Law.PBVS:
-            q_DC = _quaternion_product(*desired[:, :4].T, pose[:, 0], -pose[:, 1], -pose[:, 2], -pose[:, 3])
-            R_DC = _rotation(*q_DC)
-            p_DC = desired[:, 4:7] - np.einsum("bij,bj->bi", R_DC, pose[:, 4:7])
-            tu = np.stack(_theta_u(*q_DC), axis=1)
-            v = -gain * np.einsum("bi,bij->bj", p_DC, R_DC)
-            half = 0.5 * np.sqrt((tu * tu).sum(axis=1))
-            with np.errstate(invalid="ignore", divide="ignore"):
-                condition = np.where(half > 1e-8, half / np.sin(half), 1.0)
-            twists[acting] = np.concatenate([v, -gain * tu], axis=1)
-            conditions[acting] = condition
-            errors[acting] = np.concatenate([p_DC, tu], axis=1)
-            return twists, conditions, errors
-        # hybrid: the reference point (the centroid) in C and C*
-        p_CP = _transform_point(pose, self._reference)
-        Z, Zs = p_CP[:, 2], self._Z_star[acting]
-        front = (Z > 0) & (Zs > 0)  # else FeatureUnavailable: zero twist, infinite condition, zero error
-        Z = np.where(front, Z, 1.0)
-        x, y = p_CP[:, 0] / Z, p_CP[:, 1] / Z
-        xs, ys = self._x_star[acting], self._y_star[acting]
-        tu = _theta_u(*_quaternion_product(*desired[:, :4].T, pose[:, 0], -pose[:, 1], -pose[:, 2], -pose[:, 3]))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            e2 = np.log(Z / np.where(front, Zs, 1.0))
-        e0, e1 = x - xs, y - ys
-        a, bb, c = 1.0 / Z, x / Z, y / Z
-        Lw = [x * y, -(1.0 + x * x), y, 1.0 + y * y, -x * y, -x, -y, x]
-        wx, wy, wz = (-gain * t for t in tu)
-        r0 = gain * e0 + Lw[0] * wx + Lw[1] * wy + Lw[2] * wz
-        r1 = gain * e1 + Lw[3] * wx + Lw[4] * wy + Lw[5] * wz
-        r2 = gain * e2 + Lw[6] * wx + Lw[7] * wy
-        ia = 1.0 / a
-        twist = np.stack([ia * (r0 + bb * ia * r2), ia * (r1 + c * ia * r2), ia * r2, wx, wy, wz], axis=1)
-        L = np.zeros((len(Z), 6, 6))
-        L[:, 0, 0] = L[:, 1, 1] = L[:, 2, 2] = -a
-        L[:, 0, 2], L[:, 1, 2] = bb, c
-        L[:, :3, 3:] = np.stack(Lw + [np.zeros_like(x)], axis=1).reshape(-1, 3, 3)
-        L[:, 3:, 3:] = _theta_u_interactions(*tu)
-        condition = _condition_bounds(np.where(front[:, None, None], L, np.eye(6)), a, bb, c)
-        error = np.stack([e0, e1, e2, *tu], axis=1)
-        twists[acting] = np.where(front[:, None], twist, 0.0)
-        conditions[acting] = np.where(front, condition, np.inf)
-        errors[acting] = np.where(front[:, None], error, 0.0)
+        n = self.num_points
+        for b in np.asarray(rows).tolist():
+            m = Measurement(np.zeros(2 * n), np.ones(n), None, poses[b], bool(valid[b]))
+            g = Goal(np.zeros(2 * n), np.ones(n), self.desired_poses_CO[b])
+            twists[b], conditions[b], _ = servo_law(self.parameters, m, g, self.target.p_OP, self._feature_set)
+            if valid[b]:
+                try:
+                    errors[b] = self._feature_set.error(self._feature_set.value(m, g), self._feature_set.desired(g))
+                except FeatureUnavailable:
+                    pass
         return twists, conditions, errors
 
     def _calc_law(self, context, value):

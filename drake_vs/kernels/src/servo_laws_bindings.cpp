@@ -8,6 +8,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "partitioned_law.hpp"
 #include "pose_laws.hpp"
@@ -83,6 +84,40 @@ class PoseLaw {
       return;
     }
     k::pose_law_error(p_, in, s, e);
+  }
+
+  // The law on B runs at once (the batched free camera): rows b with active[b] > 0.5 of poses_CO
+  // (B x 7), pose_valid (B) and desired_poses_CO (B x 7), written into twists_out (B x 6),
+  // conditions_out (B) and errors_out (B x 6), each row the single run's law bit for bit.  Inactive
+  // rows are left as they are.  Not for a hybrid law whose reference point is a target point (it
+  // reads that point's image features).
+  void batch_update(const Array& poses_CO, const Array& pose_valid, const Array& desired_poses_CO, const Array& active,
+                    py::array_t<double> twists_out, py::array_t<double> conditions_out,
+                    py::array_t<double> errors_out) const {
+    if (p_.reference_index >= 0)
+      throw py::value_error("PoseLaw.batch_update: a hybrid reference point that is a target point reads its image "
+                            "features: not batched");
+    const py::ssize_t B = active.size();
+    const double* a = active.data();
+    const double* poses = vector_data(poses_CO, 7 * B, "PoseLaw.batch_update: poses_CO");
+    const double* flags = vector_data(pose_valid, B, "PoseLaw.batch_update: pose_valid");
+    const double* desired = vector_data(desired_poses_CO, 7 * B, "PoseLaw.batch_update: desired_poses_CO");
+    double* twists = writable_data(twists_out, 6 * B, "PoseLaw.batch_update: twists_out");
+    double* conditions = writable_data(conditions_out, B, "PoseLaw.batch_update: conditions_out");
+    double* errors = writable_data(errors_out, 6 * B, "PoseLaw.batch_update: errors_out");
+    const std::vector<double> no_features(2 * n_, 0.0);
+    for (py::ssize_t b = 0; b < B; ++b) {
+      if (!(a[b] > 0.5)) continue;
+      k::PoseLawInputs in{no_features.data(), no_features.data(), nullptr, poses + 7 * b, desired + 7 * b,
+                          flags[b] > 0.5};
+      k::pose_law(p_, in, twists + 6 * b, conditions + b);
+      k::PoseLawSample sample;
+      if (k::pose_law_sample(p_, in, sample) == k::kActs) {
+        k::pose_law_error(p_, in, sample, errors + 6 * b);
+      } else {
+        for (int i = 0; i < 6; ++i) errors[6 * b + i] = 0.0;
+      }
+    }
   }
 
   int num_points() const { return n_; }
@@ -186,6 +221,9 @@ void bind_servo_laws(py::module_& m) {
       .def("error_into", &PoseLaw::error_into, py::arg("features"), py::arg("desired_features"),
            py::arg("feature_valid"), py::arg("pose_CO"), py::arg("pose_valid"), py::arg("desired_pose_CO"),
            py::arg("out"))
+      .def("batch_update", &PoseLaw::batch_update, py::arg("poses_CO"), py::arg("pose_valid"),
+           py::arg("desired_poses_CO"), py::arg("active"), py::arg("twists_out"), py::arg("conditions_out"),
+           py::arg("errors_out"))
       .def_property_readonly("num_points", &PoseLaw::num_points);
   py::class_<PartitionedLaw>(m, "PartitionedLaw")
       .def(py::init<int, double, double, double, int, double, int, double, double, double>(), py::arg("num_points"),
