@@ -57,6 +57,8 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
     the pose estimate's P3P starts (drake_vs.pose.p3p.ranked_starts; needs SciPy's LAPACK).
 ``epnp_pose(points_O, alphas, control_distances, xy) -> (status, R_CO, p_CO)``
     a non-coplanar target's EPnP start (drake_vs.pose.linear.epnp_pose; needs SciPy's LAPACK).
+``refine_pose_batch(R0 (m, 3, 3), p0 (m, 3), points_O, xy (m, k, 2), K2 (m, 2, 2), max_iterations, tolerance, min_depth, relative_cost_tolerance) -> (R, p, rms, converged, reason)``
+    ``refine_pose`` on m views of one target at once (the batched pose estimate).
 ``homography_pose(xy, plane_coordinates, plane_scale, plane_basis, centroid) -> (status, R_CO, p_CO)``
     a coplanar target's linear pose start (drake_vs.pose.linear.homography_pose; needs SciPy's LAPACK).
 ``PoseLaw(num_points, kind, gain, depth_mode, constant_depth, max_linear_speed, max_angular_speed, exact_hold, period, p_OP, reference_index)``

@@ -252,42 +252,40 @@ class BatchedPoseServo(LeafSystem):
         g, o = self.geometry, self.options
         common_at = np.flatnonzero(common)  # positions in rows
         other_at = np.flatnonzero(~common).tolist()
-        # The linear starts: four points on arrays (homography_starts), else one by one.
-        ok, R0s, p0s = [False] * len(common_at), None, None
+        # The linear starts: four points on arrays (homography_starts), the others (and the views
+        # it leaves) one by one with the single homography.
+        ok = np.zeros(len(common_at), dtype=bool)
+        R0s, p0s = np.zeros((len(common_at), 3, 3)), np.zeros((len(common_at), 3))
         if n == 4 and self.fast_start and len(common_at):
-            good, R0s, p0s = homography_starts(g, xy[common_at])
-            if R0s is not None:
-                ok, R0s, p0s = good.tolist(), list(R0s), list(p0s)
-        refine, points = self._native.refine_pose if self._native is not None else None, g.points
-        K2 = self._K2_list
-        limits = (int(o.max_iterations), float(o.tolerance), float(o.min_depth), float(o.relative_cost_tolerance))
-        max_rms, isfinite = math.inf if o.max_rms is None else float(o.max_rms), math.isfinite
-        xy_at, row_of = list(xy), rows.tolist()
-        refined, R_refined, p_refined = [], [], []
-        for i, j in enumerate(common_at.tolist()):  # the Gauss-Newton refinement: the compiled kernel, per run
-            if ok[i]:
-                R0, p0 = R0s[i], p0s[i]
-            else:
-                status, R0, p0 = self._native.homography_pose(xy_at[j], g.plane_coordinates, float(g.plane_scale),
-                                                              g.plane_basis, g.centroid)
-                if status != 0:
-                    other_at.append(j)
-                    continue
-            R_b, p_b, rms, _, converged, reason, _, _ = refine(R0, p0, points, xy_at[j], K2[row_of[j]], *limits)
-            if reason == 0 and converged and isfinite(rms) and rms <= max_rms:
-                refined.append(row_of[j])
-                R_refined.append(R_b)
-                p_refined.append(p_b)
+            good, R_array, p_array = homography_starts(g, xy[common_at])
+            if R_array is not None:
+                ok, R0s[good], p0s[good] = good, R_array[good], p_array[good]
+        for i in np.flatnonzero(~ok).tolist():
+            j = int(common_at[i])
+            status, R0, p0 = self._native.homography_pose(xy[j], g.plane_coordinates, float(g.plane_scale),
+                                                          g.plane_basis, g.centroid)
+            if status == 0:
+                ok[i], R0s[i], p0s[i] = True, R0, p0
             else:
                 other_at.append(j)
+        starts_at, R0_list, p0_list = common_at[ok], R0s[ok], p0s[ok]
+        if len(starts_at):  # the Gauss-Newton refinement: the compiled kernel, all the views in one call
+            at = starts_at
+            R_b, p_b, rms, converged, reason = self._native.refine_pose_batch(
+                R0_list, p0_list, g.points, xy[at], self._K2[rows[at]], int(o.max_iterations),
+                float(o.tolerance), float(o.min_depth), float(o.relative_cost_tolerance))
+            max_rms = math.inf if o.max_rms is None else float(o.max_rms)
+            good = (reason == 0) & (converged > 0.5) & np.isfinite(rms) & (rms <= max_rms)
+            other_at += at[~good].tolist()
+            refined = rows[at[good]]
+            if len(refined):
+                poses[refined, :4] = _quaternion_from_rotation(R_b[good])
+                poses[refined, 4:] = p_b[good]
+                valid[refined] = True
         for j in other_at:  # the single estimate, whose result (and reason) is the reference
-            b = row_of[j]
+            b = int(rows[j])
             single = estimate_pose(uv[j].reshape(-1), seen[j].astype(float), self.target, self.believed[b], None, o)
             poses[b], valid[b] = single.pose_CO, single.valid
-        if refined:
-            poses[refined, :4] = _quaternion_from_rotation(np.array(R_refined))
-            poses[refined, 4:] = np.array(p_refined)
-            valid[refined] = True
         return poses, valid
 
     def estimate_reason(self, b: int, features, visible) -> str:

@@ -264,6 +264,34 @@ py::tuple refine_pose(const Array& R, const Array& p, const Array& points_O, con
   return py::make_tuple(R_out, p_out, result.rms, result.iterations, result.converged, result.reason, J, r);
 }
 
+// refine_pose on m views at once (the batched pose estimate): starts R0 (m, 3, 3), p0 (m, 3), the
+// views' measured points xy (m, k, 2) and pixel Jacobians K2 (m, 2, 2), one target points_O (k, 3):
+// (R (m, 3, 3), p (m, 3), rms (m,), converged (m,) 0/1, reason (m,)), each view refine_pose's result.
+py::tuple refine_pose_batch(const Array& R0, const Array& p0, const Array& points_O, const Array& xy, const Array& K2,
+                            int max_iterations, double tolerance, double min_depth, double relative_cost_tolerance) {
+  const py::ssize_t k = points_O.ndim() == 2 ? points_O.shape(0) : -1;
+  if (k < 1) throw py::value_error("refine_pose_batch: points_O must be a k x 3 array");
+  const py::ssize_t m = p0.ndim() == 2 ? p0.shape(0) : -1;
+  if (m < 0 || p0.shape(1) != 3) throw py::value_error("refine_pose_batch: p0 must be an m x 3 array");
+  const double* R0d = vector_data(R0, 9 * m, "refine_pose_batch: R0");
+  const double* xyd = vector_data(xy, 2 * k * m, "refine_pose_batch: xy");
+  const double* K2d = vector_data(K2, 4 * m, "refine_pose_batch: K2");
+  const double* P = matrix_data(points_O, k, 3, "refine_pose_batch: points_O");
+  py::array_t<double> R({m, py::ssize_t(3), py::ssize_t(3)}), p({m, py::ssize_t(3)});
+  auto rms = new_vector(m), converged = new_vector(m);
+  py::array_t<int> reason(m);
+  for (py::ssize_t i = 0; i < m; ++i) {
+    const auto result = k::refine_pose(R0d + 9 * i, p0.data() + 3 * i, P, xyd + 2 * k * i, static_cast<int>(k),
+                                       K2d + 4 * i, max_iterations, tolerance, min_depth, relative_cost_tolerance);
+    std::copy(result.R, result.R + 9, R.mutable_data() + 9 * i);
+    std::copy(result.p, result.p + 3, p.mutable_data() + 3 * i);
+    rms.mutable_data()[i] = result.rms;
+    converged.mutable_data()[i] = result.converged ? 1.0 : 0.0;
+    reason.mutable_data()[i] = result.reason;
+  }
+  return py::make_tuple(R, p, rms, converged, reason);
+}
+
 // ranked_starts of drake_vs/pose/p3p.py: (R (m, 3, 3), p (m, 3), cost (m,), behind) of the P3P
 // solutions of the triples (T, 3) of points_O (k, 3) keeping every point in front, best first.
 py::tuple p3p_ranked_starts(const Array& points_O, const py::array_t<int, py::array::c_style | py::array::forcecast>& triples,
@@ -441,6 +469,9 @@ PYBIND11_MODULE(_native, m) {
   m.def("saturate_twist", &saturate_twist, py::arg("twist"), py::arg("max_linear_speed"),
         py::arg("max_angular_speed"));
   m.def("refine_pose", &refine_pose, py::arg("R"), py::arg("p"), py::arg("points_O"), py::arg("xy_measured"),
+        py::arg("K2"), py::arg("max_iterations"), py::arg("tolerance"), py::arg("min_depth"),
+        py::arg("relative_cost_tolerance"));
+  m.def("refine_pose_batch", &refine_pose_batch, py::arg("R0"), py::arg("p0"), py::arg("points_O"), py::arg("xy"),
         py::arg("K2"), py::arg("max_iterations"), py::arg("tolerance"), py::arg("min_depth"),
         py::arg("relative_cost_tolerance"));
   m.def("p3p_ranked_starts", &p3p_ranked_starts, py::arg("points_O"), py::arg("triples"), py::arg("xy"), py::arg("K2"),
