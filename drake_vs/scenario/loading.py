@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import difflib
+import functools
 import types
 import typing
 from importlib import resources
@@ -174,7 +175,13 @@ def _is_transform_hint(hint) -> bool:
 
 def schema_fields(schema) -> dict[str, object]:
     """``{field name: type}`` of a dataclass (its YAML fields) or of a Drake config struct
-    (its ``__fields__``)."""
+    (its ``__fields__``).  Memoized per class (resolving the string annotations was most of a
+    ``scenario_with``'s cost); callers only read the dict."""
+    return _schema_fields(schema)
+
+
+@functools.lru_cache(maxsize=None)
+def _schema_fields(schema) -> dict[str, object]:
     if dataclasses.is_dataclass(schema):
         hints = typing.get_type_hints(schema)
         return {f.name: hints[f.name] for f in dataclasses.fields(schema) if f.metadata.get("yaml", True)}
