@@ -215,11 +215,19 @@ def _region_starts(samples, seed=0, rolls=()):
     return np.array([run.initial_pose_WC for run in runs])
 
 
-def _check_agreement(scenario, poses):
-    batch = simulate_batch(scenario, poses, trajectories=True)
+def _check_agreement(scenario, poses, members=None):
+    """Each run of the batch of ``scenario`` from ``poses`` (members: each run's own scenario,
+    e.g. with its calibration error, else ``scenario``) against its single run: the same verdict,
+    reason, end and steps, the sample times, the camera path to 1e-9.  Returns the verdicts."""
+    believed = None
+    if members is not None:
+        from drake_vs.scenario import believed_intrinsics
+
+        believed = [believed_intrinsics(member) for member in members]
+    batch = simulate_batch(scenario, poses, trajectories=True, believed=believed)
     verdicts = []
-    for pose, summary, (t, path) in zip(poses, batch.summaries, batch.trajectories):
-        single = simulate(scenario, initial_pose_WC=pose)
+    for b, (pose, summary, (t, path)) in enumerate(zip(poses, batch.summaries, batch.trajectories)):
+        single = simulate(scenario if members is None else members[b], initial_pose_WC=pose)
         s = single.summary
         assert (summary["verdict"], summary["reason"], summary["final_time"], summary["integrator_steps"]) == \
             (s.verdict, s.reason, s.final_time, s.integrator_steps)
@@ -370,7 +378,6 @@ def test_a_batch_of_calibration_errors_agrees_with_the_single_runs():
     """Runs that differ in the intrinsics their controllers believe (two robustness levels, three
     sign draws each, from the scenario's start and from two region starts): each batched run is
     its single run (verdict, reason, steps, sample times; camera poses to 1e-9)."""
-    from drake_vs.scenario import believed_intrinsics
     from drake_vs.studies.robustness import calibration_overrides, trial_signs
 
     scenario = scenario_with(TUTORIAL, **{"simulation.duration": 12.0, "simulation.stop_tolerance": 1e-4})
@@ -379,18 +386,7 @@ def test_a_batch_of_calibration_errors_agrees_with_the_single_runs():
     start = simulate(scenario).log.pose_WC[0]
     poses = np.vstack([np.tile(start, (len(scenarios), 1)), _region_starts(2, seed=5)])
     scenarios += scenarios[:2]
-    batch = simulate_batch(scenario, poses, trajectories=True, believed=[believed_intrinsics(s) for s in scenarios])
-    verdicts = []
-    for member, pose, summary, (t, path) in zip(scenarios, poses, batch.summaries, batch.trajectories):
-        single = simulate(member, initial_pose_WC=pose)
-        s = single.summary
-        assert (summary["verdict"], summary["reason"], summary["final_time"], summary["integrator_steps"]) == \
-            (s.verdict, s.reason, s.final_time, s.integrator_steps)
-        np.testing.assert_array_equal(t, single.log.t)
-        np.testing.assert_allclose(path, single.log.pose_WC, atol=1e-9, rtol=0)
-        for name in ("final_error_norm", "final_translation_error", "final_rotation_error"):
-            assert summary[name] == pytest.approx(getattr(s, name), abs=1e-9)
-        verdicts.append(s.verdict)
+    verdicts = _check_agreement(scenario, poses, scenarios)
     assert len(set(verdicts)) >= 2  # converged and timed out (or lost) runs in one batch
 
 
@@ -417,7 +413,6 @@ def test_a_batch_of_a_pose_law_agrees_with_the_single_runs(law):
     """pbvs and hybrid with the estimated pose: runs of calibration errors (the study's) and of
     region starts in one batch, each its single run (verdict, reason, steps, sample times; camera
     poses to 1e-9)."""
-    from drake_vs.scenario import believed_intrinsics
     from drake_vs.studies.robustness import calibration_overrides, trial_signs
 
     scenario = scenario_with(TUTORIAL, **{"controller.law": law, "simulation.duration": 8.0,
@@ -428,20 +423,7 @@ def test_a_batch_of_a_pose_law_agrees_with_the_single_runs(law):
     start = simulate(scenario).log.pose_WC[0]
     poses = np.vstack([np.tile(start, (len(scenarios), 1)), _region_starts(3, seed=1)])
     scenarios += [scenario] * 3
-    batch = simulate_batch(scenario, poses, trajectories=True, believed=[believed_intrinsics(s) for s in scenarios])
-    verdicts = []
-    for member, pose, summary, (t, path) in zip(scenarios, poses, batch.summaries, batch.trajectories):
-        single = simulate(member, initial_pose_WC=pose)
-        s = single.summary
-        assert (summary["verdict"], summary["reason"], summary["final_time"], summary["integrator_steps"]) == \
-            (s.verdict, s.reason, s.final_time, s.integrator_steps)
-        np.testing.assert_array_equal(t, single.log.t)
-        np.testing.assert_allclose(path, single.log.pose_WC, atol=1e-9, rtol=0)
-        for name in ("final_error_norm", "final_translation_error", "final_rotation_error"):
-            assert summary[name] == pytest.approx(getattr(s, name), abs=1e-9)
-        for name in ("time_error_below_1e_3", "time_error_below_1e_6"):
-            assert summary[name] == getattr(s, name)
-        verdicts.append(s.verdict)
+    verdicts = _check_agreement(scenario, poses, scenarios)
     assert len(set(verdicts)) >= 2
 
 
