@@ -52,6 +52,12 @@ feedthrough; ``period = T > 0`` computes the twist at ``k T`` (a periodic discre
 one at initialization) and holds it (zero-order hold); the twist output is then the held state.
 For law ``ibvs`` the twists are bit-identical to ``IbvsController``'s (the same function with
 the same arguments).
+
+With the compiled kernels active at construction (float, not tracking), each sample is one call
+of a compiled law on views of the inputs (``IbvsLaw``, ``PoseLaw`` for the closed forms of pbvs
+and hybrid, ``PartitionedLaw``; see :mod:`drake_vs.kernels`), which computes the Python law's
+bits (tests/test_servo_law_kernels.py); the Python law stays the reference, AutoDiffXd's path,
+the generic ``form: pseudo_inverse`` forms' path and the writer of :meth:`stop_reason`.
 """
 
 from __future__ import annotations
