@@ -50,6 +50,28 @@ def test_visibility_flags_points_outside_or_behind():
     assert depths[2] == -1.0  # the true depth, so a monitor can say "behind the camera"
 
 
+@pytest.mark.parametrize("python", [False, True], ids=["compiled", "python"])
+def test_measurement_output_is_the_three_outputs_concatenated(python):
+    """``measurement`` (written by the kernel straight into the output, or from the Python
+    path's cache) is features, depths and visible, bit for bit, with points inside, outside and
+    behind the camera and a believed-intrinsics map."""
+    import contextlib
+
+    from drake_vs import kernels
+
+    p_OP = np.array([[0.0, 0.0, 1.0], [0.5, 0.0, 1.0], [0.0, 0.0, -1.0], [0.39, 0.3, 1.0], [0.1, -0.2, 2.0]])
+    believed = CameraIntrinsics(fx=840.0, fy=760.0, cx=330.0, cy=230.0, width=640, height=480)
+    with kernels.python_only() if python else contextlib.nullcontext():
+        camera = PointCamera(p_OP, K, believed_intrinsics=believed)
+    assert (camera._projector is None) == (python or kernels.native is None)
+    context = camera.CreateDefaultContext()
+    camera.GetInputPort("camera_pose").FixValue(context, [1.0, 0, 0, 0, 0.02, -0.01, 0.0])
+    camera.GetInputPort("target_pose").FixValue(context, [0.99, 0.1, 0, 0, 0, 0, 0.1])
+    expected = np.concatenate([camera.GetOutputPort(name).Eval(context) for name in ("features", "depths", "visible")])
+    np.testing.assert_array_equal(camera.GetOutputPort("measurement").Eval(context), expected)
+    assert 0.0 < expected[-5:].sum() < 5  # some points visible, some not
+
+
 def test_autodiff_copy_agrees(rng):
     p_OP = rng.uniform(-0.1, 0.1, (4, 3))
     camera = PointCamera(p_OP, K)

@@ -77,7 +77,7 @@ def build_free_camera_loop(scenario: Scenario, extend=None) -> Loop:
     # A continuous law feeds the features to the error-controlled integrator: Python projection.
     point_camera = add_point_camera(builder, scenario, p_OP, intrinsics, believed, free_camera.camera_pose_output,
                                     target_pose, compiled=parameters.sampled)
-    measurement = ideal_measurement(point_camera)
+    measurement = ideal_measurement(point_camera, builder)
     goal = add_goal(builder, *desired_measurement(geometry, p_OP, intrinsics, believed))
     controller = add_law(builder, scenario, parameters, measurement, goal, sim.on_feature_loss == "continue", p_OP,
                          geometry, intrinsics, believed, free_camera.camera_pose_output, target_pose)

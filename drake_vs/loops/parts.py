@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder, OutputPort
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput, VectorLogSink
 
 from drake_vs.control_law import IbvsParameters
 from drake_vs.features import Law, ServoParameters
@@ -57,8 +57,17 @@ def add_point_camera(builder: DiagramBuilder, scenario: Scenario, p_OP: np.ndarr
     return camera
 
 
-def ideal_measurement(camera: PointCamera) -> Measurement:
-    return Measurement(camera.features_output, camera.depths_output, camera.visible_output,
+def ideal_measurement(camera: PointCamera, builder: DiagramBuilder | None = None) -> Measurement:
+    """The point camera's features, depths and visible flags; with ``builder``, split from its
+    ``measurement`` output by a C++ Demultiplexer (``point_camera_split``: one Python callback
+    a sample for the three instead of four)."""
+    if builder is None:
+        return Measurement(camera.features_output, camera.depths_output, camera.visible_output,
+                           pixels=camera.pixels_output)
+    n = camera.num_points
+    split = builder.AddNamedSystem("point_camera_split", Demultiplexer([2 * n, n, n]))
+    builder.Connect(camera.measurement_output, split.get_input_port())
+    return Measurement(split.get_output_port(0), split.get_output_port(1), split.get_output_port(2),
                        pixels=camera.pixels_output)
 
 

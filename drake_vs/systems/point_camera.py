@@ -11,6 +11,7 @@
     - pixels
     - depths
     - visible
+    - measurement
 
 Inputs: ``camera_pose`` (pose vector of the camera frame C in the world W) and
 ``target_pose`` (pose vector of the target frame O in W); pose vectors are
@@ -25,7 +26,10 @@ Outputs (points in the order given, coordinates interleaved ``x0, y0, x1, y1, ..
 * ``pixels``: the same in pixels through K (2N);
 * ``depths``: Z of each point in C (N, metres);
 * ``visible``: 1.0 where the point is in front of the camera (Z > min_depth) and inside the
-  image (with ``image_margin`` px to spare), else 0.0 (N).
+  image (with ``image_margin`` px to spare), else 0.0 (N);
+* ``measurement``: features, depths and visible concatenated (4N), computed straight into the
+  output by the compiled kernel: the free-camera loop splits it with a C++ ``Demultiplexer``
+  (one Python callback a sample where the three outputs cost four).
 
 A point at or behind the camera does not raise inside a simulation (that would lose the run):
 it is projected as if at ``Z = min_depth`` and flagged not visible, and the run's monitor stops
@@ -94,6 +98,17 @@ def PointCamera_(T):
                 "depths", n, lambda c, out: out.SetFromVector(self._projection.Eval(c)[1]), deps)
             self.visible_output = self.DeclareVectorOutputPort(
                 "visible", n, lambda c, out: out.SetFromVector(self._projection.Eval(c)[2]), deps)
+            # The three together (features, depths, visible: 4N), for a loop that splits them with
+            # a C++ Demultiplexer: one Python callback a sample instead of the cache and three.
+            if self._projector is not None:
+                self.measurement_output = self.DeclareVectorOutputPort(
+                    "measurement", 4 * n, self._calc_measurement_kernel,
+                    {self.input_port_ticket(self.camera_pose_input.get_index()),
+                     self.input_port_ticket(self.target_pose_input.get_index())})
+            else:
+                self.measurement_output = self.DeclareVectorOutputPort(
+                    "measurement", 4 * n, lambda c, out: out.SetFromVector(np.concatenate(self._projection.Eval(c))),
+                    deps)
             maps = pixel_maps(intrinsics, self.image_margin, believed_intrinsics)
             self._K2_T, self._principal_point = maps.K2_T, maps.principal_point
             self._uv_centre, self._uv_inverse_half_size = maps.uv_centre, maps.uv_inverse_half_size
@@ -129,6 +144,12 @@ def PointCamera_(T):
             views of their values (``EvalBasicVector``: no copy), which the kernel only reads."""
             value.set_value(self._projector.project(self.camera_pose_input.EvalBasicVector(context).get_value(),
                                                     self.target_pose_input.EvalBasicVector(context).get_value()))
+
+        def _calc_measurement_kernel(self, context, output):
+            """The ``measurement`` output from the compiled kernel, written in place."""
+            self._projector.project_into(self.camera_pose_input.EvalBasicVector(context).get_value(),
+                                         self.target_pose_input.EvalBasicVector(context).get_value(),
+                                         output.get_mutable_value())
 
         def _calc_pixels(self, context, output):
             """True pixels (the believed normalized features through the believed intrinsics)."""

@@ -67,6 +67,15 @@ class PointProjector {
     return py::make_tuple(features, depths, visible);
   }
 
+  // The same written into `out` (4N: the features (2N), then the depths (N), then the visible flags
+  // (N); an output's storage), no allocation.
+  void project_into(const Array& pose_WC, const Array& pose_WO, py::array_t<double> out) const {
+    const py::ssize_t n = num_points();
+    double* o = writable_data(out, 4 * n, "project_into: out");
+    k::project_points(P_, vector_data(pose_WC, 7, "project_into: pose_WC"), vector_data(pose_WO, 7, "project_into: pose_WO"),
+                      o, o + 2 * n, o + 3 * n);
+  }
+
   py::ssize_t num_points() const { return static_cast<py::ssize_t>(P_.p_OP.size() / 3); }
 
  private:
@@ -434,6 +443,7 @@ PYBIND11_MODULE(_native, m) {
            py::arg("uv_inverse_half_size"), py::arg("min_depth"), py::arg("calibration_A") = py::none(),
            py::arg("calibration_b") = py::none())
       .def("project", &PointProjector::project, py::arg("pose_WC"), py::arg("pose_WO"))
+      .def("project_into", &PointProjector::project_into, py::arg("pose_WC"), py::arg("pose_WO"), py::arg("out"))
       .def_property_readonly("num_points", &PointProjector::num_points);
   py::class_<IbvsLaw>(m, "IbvsLaw")
       .def(py::init<int, double, int, int, double, double, double, double>(), py::arg("num_points"),
