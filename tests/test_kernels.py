@@ -502,6 +502,21 @@ def test_missing_extension_falls_back_with_one_warning_line(monkeypatch):
     assert len(text.strip().splitlines()) == 1  # no source line under it
 
 
+def test_an_extension_built_from_other_sources_is_not_used(monkeypatch):
+    """A checkout updated without rebuilding its extension: the API numbers differ, and the
+    pure-Python numerics run, with one warning line that says how to rebuild."""
+    import types
+
+    monkeypatch.setenv(kernels.ENV_VAR, "")
+    assert native.API_VERSION == kernels.API_VERSION  # this build's
+    stale = types.ModuleType("drake_vs.kernels._native")
+    stale.API_VERSION = kernels.API_VERSION - 1
+    monkeypatch.setitem(sys.modules, "drake_vs.kernels._native", stale)
+    with pytest.warns(kernels.KernelsUnavailableWarning, match="built from other sources.*rebuild") as record:
+        assert kernels._load() is None
+    assert len(record) == 1
+
+
 def test_python_only_context():
     assert kernels.active() is native
     with kernels.python_only():

@@ -106,7 +106,13 @@ STOP_CODES = {
 
 
 class KernelsUnavailableWarning(RuntimeWarning):
-    """The compiled kernels could not be imported; the pure-Python numerics run instead."""
+    """The compiled kernels could not be imported (or were built from other sources); the
+    pure-Python numerics run instead."""
+
+
+#: The extension's API this Python side expects (``_native.API_VERSION``, src/module.cpp): an
+#: extension built from older or newer sources (a checkout updated without a rebuild) is not used.
+API_VERSION = 5
 
 
 def _load():
@@ -115,14 +121,21 @@ def _load():
     try:
         _native = importlib.import_module("drake_vs.kernels._native")
     except ImportError as error:
-        # warn_explicit with no source file: the warning prints as one line.
-        warnings.warn_explicit(
-            f"drake_vs: compiled kernels unavailable ({error}); using the pure-Python numerics "
-            f"(reinstall with a C++17 compiler, or set {ENV_VAR}=python to silence this)",
-            KernelsUnavailableWarning, filename="drake_vs.kernels", lineno=0)
+        _unavailable(f"compiled kernels unavailable ({error})", "reinstall with a C++17 compiler")
+        return None
+    built = getattr(_native, "API_VERSION", None)
+    if built != API_VERSION:
+        _unavailable(f"compiled kernels built from other sources (their API {built}, this drake_vs expects "
+                     f"{API_VERSION})", "rebuild them: pip install -e . or python setup.py build_ext --inplace")
         return None
     _use_scipy_lapack(_native)
     return _native
+
+
+def _unavailable(what: str, remedy: str) -> None:
+    # warn_explicit with no source file: the warning prints as one line.
+    warnings.warn_explicit(f"drake_vs: {what}; using the pure-Python numerics ({remedy}, or set {ENV_VAR}=python "
+                           "to silence this)", KernelsUnavailableWarning, filename="drake_vs.kernels", lineno=0)
 
 
 def _use_scipy_lapack(module) -> None:
@@ -269,5 +282,5 @@ def partitioned_law(num_points: int, parameters):
                                  float(p.max_linear_speed or 0.0), float(p.max_angular_speed or 0.0))
 
 
-__all__ = ["ENV_VAR", "PARTITIONED_LAW_REASONS", "POSE_LAW_REASONS", "STOP_CODES", "KernelsUnavailableWarning", "active", "ibvs_law", "native",
+__all__ = ["API_VERSION", "ENV_VAR", "PARTITIONED_LAW_REASONS", "POSE_LAW_REASONS", "STOP_CODES", "KernelsUnavailableWarning", "active", "ibvs_law", "native",
            "partitioned_law", "point_projector", "pose_law", "python_only"]
