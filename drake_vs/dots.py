@@ -88,11 +88,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drake_vs.dot_colors import DEFAULT_DOT_COLORS  # noqa: F401  (re-exported)
 from drake_vs.verdicts import RunError
-
-#: A default palette (RGB, uint8): red, green, blue, yellow, magenta, cyan.
-DEFAULT_DOT_COLORS = np.array(
-    [[255, 0, 0], [0, 255, 0], [0, 0, 255], [255, 255, 0], [255, 0, 255], [0, 255, 255]], dtype=np.uint8)
 
 _SQRT3_2 = math.sqrt(3.0) / 2.0
 _EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)

@@ -129,7 +129,7 @@ def add_target(plant, model: TargetModel, parent_frame, X_PO):
 
 # The shipped targets: the eye-in-hand square, the eye-to-hand 5-point object and the planning
 # scenarios' 6-point object.
-from drake_vs.dots import DEFAULT_DOT_COLORS  # noqa: E402
+from drake_vs.dot_colors import DEFAULT_DOT_COLORS  # noqa: E402
 
 SHIPPED = {
     "target_square_4dots": TargetModel(

@@ -11,12 +11,10 @@ from drake_vs.control_law import IbvsParameters
 from drake_vs.features import Law, ServoParameters
 from drake_vs.intrinsics import CameraIntrinsics
 from drake_vs.loops.protocol import ControllerPorts, Goal, Measurement, PosePorts
-from drake_vs.pose import PoseTarget, estimate_pose
 from drake_vs.projection import project_points, transform_points
 from drake_vs.scenario import Geometry, Scenario, ScenarioError
 from drake_vs.se3 import pose_vector_from_rigid_transform
 from drake_vs.systems import IbvsController, PointCamera
-from drake_vs.systems.pose_estimator import PoseEstimator
 from drake_vs.systems.relative_pose import RelativePose
 from drake_vs.systems.run_judge import ArmRules, JudgeRules, JudgeTiming, RunJudge
 from drake_vs.systems.servo_controller import ServoController
@@ -83,6 +81,8 @@ def desired_pose_vector(scenario: Scenario, geometry: Geometry, p_OP: np.ndarray
     xy, _ = project_points(transform_points(X_CO.rotation().matrix(), X_CO.translation(), p_OP),
                            where="target point (desired pose)")
     pixels = intrinsics.normalized_to_pixel(xy).reshape(-1)
+    from drake_vs.pose import PoseTarget, estimate_pose  # an estimated pose only (start-up)
+
     estimate = estimate_pose(pixels, None, PoseTarget(p_OP), believed)
     if not estimate.valid:
         scenario.where("poses.X_CO_desired").fail(
@@ -102,6 +102,8 @@ def add_pose_source(builder: DiagramBuilder, scenario: Scenario, measurement: Me
         builder.Connect(camera_pose, relative.camera_pose_input)
         builder.Connect(target_pose, relative.target_pose_input)
         return PosePorts(relative, relative.pose_output, desired_pose_CO)
+    from drake_vs.systems.pose_estimator import PoseEstimator  # an estimated pose only (start-up)
+
     estimator = builder.AddNamedSystem("pose_estimator", PoseEstimator(p_OP, believed))
     builder.Connect(measurement.pixels, estimator.pixels_input)
     builder.Connect(measurement.valid, estimator.valid_input)
