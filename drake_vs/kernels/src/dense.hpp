@@ -46,6 +46,35 @@ inline double dot(const double* a, const double* b, int r) {
   return s0 + s1;
 }
 
+// Solves the symmetric positive definite n x n system A x = b by Cholesky, x into b: A row-major,
+// only its lower triangle read, destroyed (replaced by the factor).  False if A is not positive
+// definite (LAPACK dposv's info > 0).  The pose refinement's normal equations and EPnP's use it.
+inline bool cholesky_solve(double* A, double* b, int n) {
+  for (int j = 0; j < n; ++j) {
+    double d = A[j * n + j];
+    for (int k = 0; k < j; ++k) d -= A[j * n + k] * A[j * n + k];
+    if (!(d > 0)) return false;
+    d = std::sqrt(d);
+    A[j * n + j] = d;
+    for (int i = j + 1; i < n; ++i) {
+      double s = A[i * n + j];
+      for (int k = 0; k < j; ++k) s -= A[i * n + k] * A[j * n + k];
+      A[i * n + j] = s / d;
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    double s = b[i];
+    for (int k = 0; k < i; ++k) s -= A[i * n + k] * b[k];
+    b[i] = s / A[i * n + i];
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    double s = b[i];
+    for (int k = i + 1; k < n; ++k) s -= A[k * n + i] * b[k];
+    b[i] = s / A[i * n + i];
+  }
+  return true;
+}
+
 // Sweeps the last one_sided_jacobi took (diagnostics for the tests and benchmarks).
 inline int& last_sweep_count() {
   static thread_local int count = 0;

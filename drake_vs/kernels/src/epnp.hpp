@@ -5,7 +5,7 @@
 // Model points in metres in O, image points normalized (x = X/Z, y = Y/Z in C), row-major 3 x 3.
 //
 // The eigenvectors come from SciPy's dsyevd (the Python path's routine) and the 3 x 3 SVD from its
-// dgesdd; the small normal equations are solved here (Cholesky, and Gaussian elimination where the
+// dgesdd; the small normal equations are solved here (dense.hpp's Cholesky, and Gaussian elimination where the
 // Python path calls NumPy's solve), so the start agrees with the Python one to rounding where the
 // null space is one-dimensional (6 or more points, or noise) and may differ by the arbitrary basis of
 // a higher-dimensional one (5 exact points): it is a start, refined by Gauss-Newton after.
@@ -32,34 +32,6 @@ inline int symmetric_eigen(int n, double* a, double* w) {
   int info = 0;
   scipy_lapack().dsyevd(&jobz, &uplo, &n, a, &n, w, work.data(), &lwork, iwork.data(), &liwork, &info, 1, 1);
   return info;
-}
-
-// Solves the symmetric positive definite n x n system A x = b (row-major A, destroyed) by Cholesky;
-// false if A is not positive definite (LAPACK dposv's info > 0).
-inline bool cholesky_solve(double* A, double* b, int n) {
-  for (int j = 0; j < n; ++j) {
-    double d = A[j * n + j];
-    for (int k = 0; k < j; ++k) d -= A[j * n + k] * A[j * n + k];
-    if (!(d > 0)) return false;
-    d = std::sqrt(d);
-    A[j * n + j] = d;
-    for (int i = j + 1; i < n; ++i) {
-      double s = A[i * n + j];
-      for (int k = 0; k < j; ++k) s -= A[i * n + k] * A[j * n + k];
-      A[i * n + j] = s / d;
-    }
-  }
-  for (int i = 0; i < n; ++i) {
-    double s = b[i];
-    for (int k = 0; k < i; ++k) s -= A[i * n + k] * b[k];
-    b[i] = s / A[i * n + i];
-  }
-  for (int i = n - 1; i >= 0; --i) {
-    double s = b[i];
-    for (int k = i + 1; k < n; ++k) s -= A[k * n + i] * b[k];
-    b[i] = s / A[i * n + i];
-  }
-  return true;
 }
 
 // Least squares min |A x - b| (A rows x n, row-major) by the normal equations.

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <vector>
 
+#include "dense.hpp"  // cholesky_solve
 #include "rotation.hpp"
 
 namespace drake_vs_kernels {
@@ -75,30 +76,8 @@ inline bool normal_equations(const double* J, const double* r, int rows, double*
       for (int c = 0; c <= a; ++c) A[6 * a + c] += Ji[a] * Ji[c];
     }
   }
-  double Lc[36] = {};
-  for (int a = 0; a < 6; ++a) {
-    for (int c = 0; c <= a; ++c) {
-      double sum = A[6 * a + c];
-      for (int m = 0; m < c; ++m) sum -= Lc[6 * a + m] * Lc[6 * c + m];
-      if (a == c) {
-        if (!(sum > 0.0)) return false;
-        Lc[6 * a + a] = std::sqrt(sum);
-      } else {
-        Lc[6 * a + c] = sum / Lc[6 * c + c];
-      }
-    }
-  }
-  double y[6];
-  for (int a = 0; a < 6; ++a) {
-    double sum = b[a];
-    for (int m = 0; m < a; ++m) sum -= Lc[6 * a + m] * y[m];
-    y[a] = sum / Lc[6 * a + a];
-  }
-  for (int a = 5; a >= 0; --a) {
-    double sum = y[a];
-    for (int m = a + 1; m < 6; ++m) sum -= Lc[6 * m + a] * x[m];
-    x[a] = sum / Lc[6 * a + a];
-  }
+  if (!cholesky_solve(A, b, 6)) return false;
+  for (int a = 0; a < 6; ++a) x[a] = b[a];
   return true;
 }
 
