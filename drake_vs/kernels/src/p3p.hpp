@@ -15,25 +15,20 @@
 #include <vector>
 
 #include "lapack.hpp"
+#include "rotation.hpp"  // cross3
 
 namespace drake_vs_kernels {
 namespace p3p {
-
-inline void cross(const double* a, const double* b, double* c) {
-  c[0] = a[1] * b[2] - a[2] * b[1];
-  c[1] = a[2] * b[0] - a[0] * b[2];
-  c[2] = a[0] * b[1] - a[1] * b[0];
-}
 
 // The orthonormal frame (columns e1, e2, e3; row-major F) of a triangle with edges d1 = P2 - P1,
 // d2 = P3 - P1: e1 along d1, e3 along d1 x d2, e2 = e3 x e1.
 inline void triangle_frame(const double* d1, const double* d2, double* F) {
   double e1[3] = {d1[0], d1[1], d1[2]}, e3[3], e2[3];
-  cross(d1, d2, e3);
+  cross3(d1, d2, e3);
   const double n1 = std::sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
   const double n3 = std::sqrt(e3[0] * e3[0] + e3[1] * e3[1] + e3[2] * e3[2]);
   for (int i = 0; i < 3; ++i) { e1[i] /= n1; e3[i] /= n3; }
-  cross(e3, e1, e2);
+  cross3(e3, e1, e2);
   for (int i = 0; i < 3; ++i) { F[3 * i] = e1[i]; F[3 * i + 1] = e2[i]; F[3 * i + 2] = e3[i]; }
 }
 

@@ -168,6 +168,16 @@ inline void pose_law_error(const PoseLawParameters& p, const PoseLawInputs& in, 
   for (int i = 0; i < 3; ++i) e[3 + i] = s.tu[i];
 }
 
+// The ServoController's feature_error: the law's error e (6), zeros when the law cannot act.
+inline void pose_law_feature_error(const PoseLawParameters& p, const PoseLawInputs& in, double* e) {
+  PoseLawSample s;
+  if (pose_law_sample(p, in, s) != kActs) {
+    for (int i = 0; i < 6; ++i) e[i] = 0.0;
+    return;
+  }
+  pose_law_error(p, in, s, e);
+}
+
 // (theta/2) / sin(theta/2), the condition number of blockdiag(R, L_thetau).
 inline double theta_u_condition(const double* tu) {
   const double half = 0.5 * std::sqrt(tu[0] * tu[0] + tu[1] * tu[1] + tu[2] * tu[2]);
@@ -194,8 +204,9 @@ inline double pose_law_closed_form(const PoseLawParameters& p, const PoseLawInpu
   }
   if (p.kind == PoseLawKind::kPbvsTargetInCamera) {
     const double* pc = current ? in.pose_CO + 4 : in.pose_DO + 4;
-    const double cross[3] = {pc[1] * w[2] - pc[2] * w[1], pc[2] * w[0] - pc[0] * w[2], pc[0] * w[1] - pc[1] * w[0]};
-    for (int i = 0; i < 3; ++i) v[i] = gain * (in.pose_CO[4 + i] - in.pose_DO[4 + i]) + cross[i];
+    double pw[3];
+    cross3(pc, w, pw);
+    for (int i = 0; i < 3; ++i) v[i] = gain * (in.pose_CO[4 + i] - in.pose_DO[4 + i]) + pw[i];
     double L[36] = {0};
     for (int i = 0; i < 3; ++i) L[i * 6 + i] = -1.0;
     // [p]x in the upper right block

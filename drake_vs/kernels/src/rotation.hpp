@@ -11,6 +11,13 @@ namespace drake_vs_kernels {
 // (drake_vs.features.rotation._SMALL_ANGLE_SQUARED).
 constexpr double kSmallAngleSquared = 1e-12;
 
+// c = a x b (3-vectors).
+inline void cross3(const double* a, const double* b, double* c) {
+  c[0] = a[1] * b[2] - a[2] * b[1];
+  c[1] = a[2] * b[0] - a[0] * b[2];
+  c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
 // Hamilton product q = a b.
 inline void quaternion_product(const double* a, const double* b, double* q) {
   const double w1 = a[0], x1 = a[1], y1 = a[2], z1 = a[3];

@@ -77,13 +77,7 @@ class PoseLaw {
                   const Array& pose_CO, std::optional<Array> pose_valid, const Array& desired_pose_CO,
                   py::array_t<double> out) const {
     double* e = writable_data(out, 6, "PoseLaw.error_into: out");
-    const k::PoseLawInputs in = inputs(features, desired_features, valid, pose_CO, pose_valid, desired_pose_CO);
-    k::PoseLawSample s;
-    if (k::pose_law_sample(p_, in, s) != k::kActs) {
-      for (int i = 0; i < 6; ++i) e[i] = 0.0;
-      return;
-    }
-    k::pose_law_error(p_, in, s, e);
+    k::pose_law_feature_error(p_, inputs(features, desired_features, valid, pose_CO, pose_valid, desired_pose_CO), e);
   }
 
   // The law on B runs at once (the batched free camera): rows b with active[b] > 0.5 of poses_CO
@@ -111,12 +105,7 @@ class PoseLaw {
       k::PoseLawInputs in{no_features.data(), no_features.data(), nullptr, poses + 7 * b, desired + 7 * b,
                           flags[b] > 0.5};
       k::pose_law(p_, in, twists + 6 * b, conditions + b);
-      k::PoseLawSample sample;
-      if (k::pose_law_sample(p_, in, sample) == k::kActs) {
-        k::pose_law_error(p_, in, sample, errors + 6 * b);
-      } else {
-        for (int i = 0; i < 6; ++i) errors[6 * b + i] = 0.0;
-      }
+      k::pose_law_feature_error(p_, in, errors + 6 * b);
     }
   }
 
