@@ -162,6 +162,14 @@ def active():
     return None if _forced_python else native
 
 
+def _active_or_raise():
+    """:func:`active`'s module, or the RuntimeError the kernel factories raise on the Python path."""
+    module = active()
+    if module is None:
+        raise RuntimeError("drake_vs.kernels: the compiled kernels are not active")
+    return module
+
+
 @contextlib.contextmanager
 def python_only():
     """Within the ``with``, :func:`active` returns None: systems built there use Python."""
@@ -184,9 +192,7 @@ def point_projector(p_OP, intrinsics, min_depth: float, image_margin: float = 0.
         image_margin: pixels kept clear at the image border for a point to count as visible.
         believed_intrinsics: intrinsics the controller believes (a calibration error), or None.
     """
-    module = active()
-    if module is None:
-        raise RuntimeError("drake_vs.kernels: the compiled kernels are not active")
+    module = _active_or_raise()
     from drake_vs.intrinsics import pixel_maps
 
     maps = pixel_maps(intrinsics, image_margin, believed_intrinsics)
@@ -202,9 +208,7 @@ def ibvs_law(num_points: int, parameters):
     """An ``IbvsLaw`` for IbvsController's parameters (any object with the attributes of
     ``IbvsParameters``: gain, depth_mode, pseudo_inverse, damping, max_linear_speed,
     max_angular_speed, constant_depth)."""
-    module = active()
-    if module is None:
-        raise RuntimeError("drake_vs.kernels: the compiled kernels are not active")
+    module = _active_or_raise()
     p = parameters
     depth_mode = _DEPTH_MODES[getattr(p.depth_mode, "value", p.depth_mode)]
     pseudo_inverse = _PSEUDO_INVERSES[getattr(p.pseudo_inverse, "value", p.pseudo_inverse)]
@@ -230,9 +234,7 @@ def pose_law(num_points: int, parameters, target_points=None):
     the continuous or exact-hold discretization); the generic ``-lambda L_hat^+ e`` forms stay
     in Python (the partitioned law is :func:`partitioned_law`).  ``target_points`` (N x 3, m, in O) give the hybrid
     law's reference point."""
-    module = active()
-    if module is None:
-        raise RuntimeError("drake_vs.kernels: the compiled kernels are not active")
+    module = _active_or_raise()
     from drake_vs.features.hybrid import HybridFeatures
     from drake_vs.features.laws import Discretization, Form, Law
 
@@ -268,9 +270,7 @@ PARTITIONED_LAW_REASONS = {
 def partitioned_law(num_points: int, parameters):
     """A ``PartitionedLaw`` for a ServoController's parameters, or None when they have no compiled
     form (the generic ``form: pseudo_inverse``, or no SciPy LAPACK/BLAS to reproduce NumPy's)."""
-    module = active()
-    if module is None:
-        raise RuntimeError("drake_vs.kernels: the compiled kernels are not active")
+    module = _active_or_raise()
     from drake_vs.features.laws import Form, Law
 
     p = parameters
