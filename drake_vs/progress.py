@@ -16,7 +16,35 @@ from __future__ import annotations
 import re
 import sys
 
-from tqdm import tqdm
+#: tqdm's bar class, imported at the first bar shown (see :class:`DisabledBar`).
+tqdm = None
+
+
+def _tqdm():
+    global tqdm
+    if tqdm is None:
+        from tqdm import tqdm as bar_class
+
+        tqdm = bar_class
+    return tqdm
+
+
+class DisabledBar:
+    """What :func:`progress_bar` returns when nothing is shown: it accepts a tqdm bar's calls
+    (``update``, ``close``, ``n``, ``disable``) and prints nothing.  tqdm itself (and the
+    ``importlib.metadata`` it imports, about 40 ms of a command's start-up) is then never
+    imported: a run whose stderr is a pipe or a file, or ``--quiet``, does not pay for it."""
+
+    disable = True
+
+    def __init__(self, total: float = 0.0):
+        self.total, self.n = total, 0
+
+    def update(self, n: float = 1) -> None:
+        self.n += n
+
+    def close(self) -> None:
+        pass
 
 
 def on_terminal(stream=None) -> bool:
@@ -25,12 +53,13 @@ def on_terminal(stream=None) -> bool:
     return bool(getattr(stream, "isatty", lambda: False)())
 
 
-def progress_bar(total: float, desc: str, unit: str = "it", quiet: bool = False, stream=None, **kwargs) -> tqdm:
-    """A tqdm bar on ``stream`` (default stderr), disabled unless it is a terminal and not
-    ``quiet``.  A disabled bar accepts every call and prints nothing."""
+def progress_bar(total: float, desc: str, unit: str = "it", quiet: bool = False, stream=None, **kwargs):
+    """A tqdm bar on ``stream`` (default stderr) when it is a terminal and not ``quiet``; else a
+    :class:`DisabledBar`, which accepts the same calls and prints nothing."""
     stream = sys.stderr if stream is None else stream
-    return tqdm(total=total, desc=desc, unit=unit, file=stream, disable=quiet or not on_terminal(stream),
-                dynamic_ncols=True, leave=False, **kwargs)
+    if quiet or not on_terminal(stream):
+        return DisabledBar(total)
+    return _tqdm()(total=total, desc=desc, unit=unit, file=stream, dynamic_ncols=True, leave=False, **kwargs)
 
 
 class SimulationBar:
@@ -107,7 +136,7 @@ class StepProgress:
         self._bar = None
         self._done = 0
         self._tenths = 0
-        self._tqdm = tqdm if (self.enabled and use_tqdm is not False) else None
+        self._tqdm = _tqdm() if (self.enabled and use_tqdm is not False) else None
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled or total <= 0:

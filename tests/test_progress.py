@@ -67,3 +67,20 @@ def test_counting_stream_turns_sweep_lines_into_a_bar():
     silent = CountingStream("x", stream=io.StringIO())
     silent.write("0/2 runs")
     assert silent.bar.disable
+
+
+def test_a_run_that_shows_no_bar_never_imports_tqdm():
+    """Off a terminal the bar is a DisabledBar (counting, printing nothing) and tqdm, with the
+    importlib.metadata it pulls in, stays unimported: start-up time of scripted runs."""
+    import subprocess
+    import sys
+
+    code = ("import io, sys\n"
+            "from drake_vs.progress import DisabledBar, SimulationBar, progress_bar\n"
+            "bar = progress_bar(4, 'runs', stream=io.StringIO())\n"
+            "bar.update(3)\n"
+            "sim = SimulationBar('demo', 1.0, stream=io.StringIO())\n"
+            "sim.update_to(0.5)\n"
+            "print(type(bar).__name__, bar.n, sim.disabled, 'tqdm' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["DisabledBar", "3", "True", "False"]
