@@ -63,10 +63,15 @@ def decode_scenario_bytes(data: bytes, source: str) -> str:
     return text
 
 
+#: libyaml's parser where PyYAML has it (about 10x faster than the pure-Python one; the same
+#: nodes and line marks): the structure check is one of the three parses of a scenario file.
+_STRUCTURE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def check_yaml_structure(text: str, source: str) -> None:
     """No repeated keys, no alias bomb; syntax errors are the caller's (yaml_load_data's)."""
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        root = yaml.compose(text, Loader=_STRUCTURE_LOADER)
     except yaml.YAMLError:
         return  # reported with the parser's own message by the caller
     if root is None:
