@@ -24,6 +24,12 @@ from pathlib import Path
 
 from drake_vs.cli_arguments import number_in, whole_number
 
+# One BLAS thread for the command (read by OpenBLAS when NumPy loads, which happens after this
+# line: drake_vs imports NumPy lazily).  The commands' linear algebra is on small matrices, and
+# their parallelism is processes (sweeps, studies), which inherit it; OpenBLAS's pool costs about
+# 20 ms of every start and its idle threads spin.  A user's own setting is kept.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 DEFAULT_SCENARIO = "puma_rendered"
 #: Largest region sweep `drake-vs analyze` starts (about 17 min on one process at 50 ms a run).
 MAX_SWEEP_RUNS = 20_000
@@ -42,7 +48,8 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"scenario file or shipped name (default: {DEFAULT_SCENARIO})")
     p.add_argument("--out", type=Path, default=None, help="results folder (default: results/<scenario name>)")
     p.add_argument("--no-plot", action="store_true",
-                   help="skip the drawings (plot.png, joints.png, camera frames and the replay page replay.html): "
+                   help="skip the drawings (plot.png, joints.png, camera frames, the replay page replay.html, the "
+                        "diagram drawn by Graphviz): "
                         "log.csv, summary.json and index.html only")
     p.add_argument("--wall-time-limit", type=_positive_seconds, default=None, metavar="SECONDS",
                    help="stop the run (verdict interrupted, results written) after this much wall time")

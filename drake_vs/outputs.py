@@ -11,7 +11,8 @@ def write_results(result: SimulationResult, out: Path, plot: bool = True, replay
                   page: bool = True) -> list[Path]:
     """Write the results of a run into folder ``out`` (created); returns the files written:
     log.csv, summary.json, the plots (``plot``), replay.html (``replay``: the run in Meshcat,
-    offline) and index.html (``page``: one page with all of it)."""
+    offline) and index.html (``page``: one page with all of it; its diagram drawn by Graphviz
+    only with ``plot``)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -43,7 +44,7 @@ def write_results(result: SimulationResult, out: Path, plot: bool = True, replay
     if page:  # drake_vs.report_pages
         from drake_vs.report_pages import write_run_page
 
-        written.append(write_run_page(result, out, written))
+        written.append(write_run_page(result, out, written, draw_diagram=plot))
     return written
 
 

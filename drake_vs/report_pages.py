@@ -24,9 +24,11 @@ RUN_FIGURES = (("plot.png", "features, scene, camera path, twist and errors"),
                                 "object position errors and velocities"))
 
 
-def write_run_page(result, out: Path, written=()) -> Path:
+def write_run_page(result, out: Path, written=(), draw_diagram: bool = True) -> Path:
     """Write ``out/index.html`` for a simulate run (``result`` a SimulationResult); the
-    figures and files are those in ``out`` (``written`` lists them in order, optionally)."""
+    figures and files are those in ``out`` (``written`` lists them in order, optionally).
+    ``draw_diagram`` False (``--no-plot``) gives the diagram as DOT text instead of running
+    Graphviz."""
     out = Path(out)
     s = result.summary
     # With ``written``, only this run's files are shown (not a previous run's left in the folder).
@@ -50,7 +52,8 @@ def write_run_page(result, out: Path, written=()) -> Path:
         section = page.section("Camera frames", "what the camera saw: o detected dots, + desired features")
         for path in frames:
             section.figure(path, path.stem.replace("frame_", ""), width=420)
-    _diagram_section(page.section("Diagram", "the Drake Diagram that ran (GetGraphvizString)"), result.loop.diagram)
+    _diagram_section(page.section("Diagram", "the Drake Diagram that ran (GetGraphvizString)"), result.loop.diagram,
+                     draw=draw_diagram)
     files = [Path(p) for p in written] or sorted(p for p in out.iterdir() if p.is_file())
     page.section("Files").table(["file", "size"], [[p.name, _size(p)] for p in files if p.exists()])
     return page.write(out / "index.html")
@@ -86,10 +89,14 @@ def _summary_section(section: Section, result) -> None:
         section.key_values({k.replace("_", " "): v for k, v in law.items()}, title="Law")
 
 
-def _diagram_section(section: Section, diagram) -> None:
+def _diagram_section(section: Section, diagram, draw: bool = True) -> None:
     from drake_vs.graph import normalized_graphviz
 
     dot_text = normalized_graphviz(diagram)
+    if not draw:
+        section.text("Not drawn (--no-plot): the graph as DOT text (drake-vs graph SCENARIO draws it).")
+        section.pre(dot_text)
+        return
     dot = shutil.which("dot")
     if dot is None:
         section.text("Graphviz's dot is not installed (apt-get install graphviz): the graph as DOT text.")

@@ -1,6 +1,7 @@
 """The drake-vs command line and the results folder it writes."""
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -42,11 +43,14 @@ def test_no_plot_writes_the_data_and_the_page_only(tmp_path):
     run left in the folder is not shown on the new index.html."""
     assert main(["simulate", "tutorial4pts", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "plot.png").is_file() and (tmp_path / "replay.html").is_file()
-    assert 'href="replay.html"' in (tmp_path / "index.html").read_text()
+    html = (tmp_path / "index.html").read_text()
+    assert 'href="replay.html"' in html
+    assert ("<svg" in html) == (shutil.which("dot") is not None)  # the diagram drawn by Graphviz
     (tmp_path / "index.html").unlink()
     assert main(["simulate", "tutorial4pts", "--out", str(tmp_path), "--no-plot", "--quiet"]) == 0
     html = (tmp_path / "index.html").read_text()
     assert 'href="replay.html"' not in html and "data:image/png;base64," not in html
+    assert "<svg" not in html and "Not drawn (--no-plot)" in html and "digraph" in html  # the graph as DOT text
     assert json.loads((tmp_path / "summary.json").read_text())["verdict"] == "converged"
 
 
@@ -73,3 +77,16 @@ def test_console_script_is_installed(tmp_path):
     exe = shutil.which("drake-vs") or str(__import__("pathlib").Path(sys.executable).with_name("drake-vs"))
     out = subprocess.run([exe, "list"], capture_output=True, text=True, check=True).stdout
     assert "tutorial4pts" in out and "rot180z" in out
+
+
+def test_the_command_runs_numpy_on_one_blas_thread_unless_told_otherwise():
+    """drake_vs.cli sets OPENBLAS_NUM_THREADS=1 before NumPy loads (no idle BLAS threads, a
+    faster start), and keeps a user's own setting."""
+    code = ("import os, drake_vs.cli, numpy\n"
+            "print(os.environ['OPENBLAS_NUM_THREADS'], len(os.listdir('/proc/self/task')))\n")
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["1", "1"]  # one thread in the process: no OpenBLAS pool
+    out = subprocess.run([sys.executable, "-c", code], env={**env, "OPENBLAS_NUM_THREADS": "2"}, capture_output=True,
+                         text=True, check=True).stdout
+    assert out.split()[0] == "2"
