@@ -8,15 +8,18 @@ next to the package.
 
 from __future__ import annotations
 
-from importlib import resources
+import functools
 from pathlib import Path
 
 MODELS_PACKAGE = "drake_vs.models"
 
 
+@functools.cache
 def models_folder() -> Path:
     """The folder holding ``puma560.urdf`` and the target SDFs (a real directory: the package
     is never zipped, Drake's parser needs file paths)."""
+    from importlib import resources  # at first use: it imports zipfile and its readers
+
     try:
         return Path(str(resources.files(MODELS_PACKAGE)))
     except ModuleNotFoundError:  # a bare checkout on sys.path, not installed

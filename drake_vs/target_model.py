@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import re
 import sys
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,7 +25,6 @@ import numpy as np
 
 from drake_vs.package_data import models_folder
 
-MODELS = models_folder()  # the installed drake_vs.models (the repository's models/)
 DOT_THICKNESS = 1e-4  # m
 PLATE_THICKNESS = 0.004  # m
 PLATE_RGBA = (0.85, 0.85, 0.82, 1.0)
@@ -89,6 +87,8 @@ def _f(x: float) -> str:
 
 def read_target_model(path: Path) -> TargetModel:
     """The dots of a target SDF written by :func:`target_sdf` (visible-face centres, colours)."""
+    import xml.etree.ElementTree as ET  # here: a run that reads no SDF does not import it
+
     root = ET.parse(path).getroot()
     model = root.find("model")
     plate = next(v for v in model.iter("visual") if v.get("name") == "plate")
@@ -107,12 +107,20 @@ def read_target_model(path: Path) -> TargetModel:
                        dot_radius=radius, facing=facing, path=Path(path))
 
 
+def __getattr__(name: str):
+    # MODELS, the installed drake_vs.models (the repository's models/), resolved at first use:
+    # importlib.resources imports zipfile and its readers, which a free-camera run never needs.
+    if name == "MODELS":
+        return models_folder()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def model_path(name: str) -> Path:
     """``<name>.sdf`` in the package's models (a name) or the path itself (a path that exists)."""
     p = Path(name)
     if p.suffix == ".sdf":
-        return p if p.is_absolute() or p.exists() else MODELS / p.name
-    return MODELS / f"{name}.sdf"
+        return p if p.is_absolute() or p.exists() else models_folder() / p.name
+    return models_folder() / f"{name}.sdf"
 
 
 def add_target(plant, model: TargetModel, parent_frame, X_PO):
@@ -150,7 +158,9 @@ SHIPPED = {
 }
 
 
-def write_shipped_models(folder: Path = MODELS) -> list[Path]:
+def write_shipped_models(folder: Path | None = None) -> list[Path]:
+    """Write the shipped target SDFs into ``folder`` (default: the package's models)."""
+    folder = models_folder() if folder is None else folder
     written = []
     for name, model in SHIPPED.items():
         path = Path(folder) / f"{name}.sdf"
@@ -160,5 +170,5 @@ def write_shipped_models(folder: Path = MODELS) -> list[Path]:
 
 
 if __name__ == "__main__":
-    for written_path in write_shipped_models(Path(sys.argv[1]) if len(sys.argv) > 1 else MODELS):
+    for written_path in write_shipped_models(Path(sys.argv[1]) if len(sys.argv) > 1 else None):
         print(f"wrote {written_path}")
