@@ -132,12 +132,12 @@ def FreeCamera_(T):
         def _calc_pose_hold_kernel(self, context, output):
             """The same pose from the compiled kernel, written into the output in place (the
             inputs read as views of their values, without the copies ``Eval`` makes)."""
-            self._held_pose_at(context.get_discrete_state(self._state_index).get_value(),
+            self._held_pose_at(context.get_discrete_state().get_value(self._state_index),
                                self.camera_twist_input.EvalBasicVector(context).get_value(), context.get_time(),
                                output.get_mutable_value())
 
         def _update_hold_in_place(self, context, discrete_state):
-            held = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+            held = discrete_state.get_mutable_value(self._state_index)
             held[:7] = self.camera_pose_output.EvalBasicVector(context).get_value()
             held[7] = context.get_time()
 

@@ -216,7 +216,7 @@ def RunJudge_(T):
                 code = self._stop_check.check(
                     view(self.features_input), view(self.desired_features_input), view(self.depths_input),
                     view(self.valid_input), view(self.camera_twist_input),
-                    view(self.interaction_condition_input)[0], self.depth_limit(context),
+                    self.interaction_condition_input.EvalBasicVector(context).GetAtIndex(0), self.depth_limit(context),
                     None if law_error is None else view(law_error), None if pose_valid is None else view(pose_valid))[0]
                 if code == 0:
                     return None, ""

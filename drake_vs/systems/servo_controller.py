@@ -265,7 +265,7 @@ def ServoController_(T):
             """:meth:`_update_twist` through the compiled law, the twist written into the state
             in place."""
             condition = self._law_kernel.update(
-                *self._kernel_inputs(context), discrete_state.get_mutable_vector(self._twist_state).get_mutable_value())
+                *self._kernel_inputs(context), discrete_state.get_mutable_value(self._twist_state))
             discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
             discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
 
