@@ -17,6 +17,8 @@ import contextlib
 import json
 import time
 
+import _loop_shape
+
 from drake_vs import load_scenario, scenario_with
 
 from _timing import best_run, pin_to_one_core
@@ -114,9 +116,17 @@ def main() -> None:
               f"{python_per_sample:17.1f}")
     floor = framework_overhead(args.duration, 0.04, args.repeat)
     print(f"{'Drake event floor (2 periodic Python updates, 4 loggers)':62s} {'':8s} {'':9s} {floor * 1e6:10.1f}")
+    shape = {crossings: _loop_shape.seconds_per_sample(args.duration, 0.04, args.repeat, crossings)
+             for crossings in ("loop", "minimal")}
+    print(f"{'the loop shape, no numerics, its crossings (_loop_shape.py)':62s} {'':8s} {'':9s} "
+          f"{shape['loop'] * 1e6:10.1f}")
+    print(f"{'the loop shape, no numerics, one read + one write a system':62s} {'':8s} {'':9s} "
+          f"{shape['minimal'] * 1e6:10.1f}")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"cases": rows, "framework_floor_us_per_sample": floor * 1e6}, f, indent=2)
+            json.dump({"cases": rows, "framework_floor_us_per_sample": floor * 1e6,
+                       "loop_shape_us_per_sample": shape["loop"] * 1e6,
+                       "loop_shape_minimal_us_per_sample": shape["minimal"] * 1e6}, f, indent=2)
 
 
 if __name__ == "__main__":
