@@ -15,12 +15,11 @@ The difference between the shipped loop and ``"loop"`` is the numerics (the comp
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput
+
+from _timing import best_per_sample
 
 N = 4  # points, as tutorial4pts
 
@@ -131,12 +130,4 @@ def build(period: float, crossings: str):
 def seconds_per_sample(duration: float, period: float, repeat: int, crossings: str) -> float:
     """Best wall time per sample of ``duration`` s of the shape (``crossings`` "loop" or
     "minimal"), as the loop's cases are timed."""
-    diagram = build(period, crossings)
-    best = float("inf")
-    for _ in range(repeat):
-        simulator = Simulator(diagram)
-        simulator.Initialize()
-        start = time.perf_counter()
-        simulator.AdvanceTo(duration)
-        best = min(best, time.perf_counter() - start)
-    return best / (round(duration / period) + 1)
+    return best_per_sample(build(period, crossings), duration, period, repeat)

@@ -41,3 +41,18 @@ def best_run(scenario, duration: float, repeat: int) -> tuple[float, int, object
         best = min(best, time.perf_counter() - start)
         steps = simulator.get_num_steps_taken()
     return best, steps, loop
+
+
+def best_per_sample(diagram, duration: float, period: float, repeat: int) -> float:
+    """Best wall time (s) per sample of ``period`` of Simulator.AdvanceTo(duration) on fresh
+    simulators of ``diagram``."""
+    from pydrake.systems.analysis import Simulator
+
+    best = float("inf")
+    for _ in range(repeat):
+        simulator = Simulator(diagram)
+        simulator.Initialize()
+        start = time.perf_counter()
+        simulator.AdvanceTo(duration)
+        best = min(best, time.perf_counter() - start)
+    return best / (round(duration / period) + 1)

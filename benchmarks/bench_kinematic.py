@@ -15,13 +15,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import time
 
 import _loop_shape
 
 from drake_vs import load_scenario, scenario_with
 
-from _timing import best_run, pin_to_one_core
+from _timing import best_per_sample, best_run, pin_to_one_core
 
 
 def time_run(scenario, repeat: int, python: bool = False) -> tuple[float, int]:
@@ -36,7 +35,6 @@ def time_run(scenario, repeat: int, python: bool = False) -> tuple[float, int]:
 def framework_overhead(duration: float, period: float, repeat: int) -> float:
     """Seconds per sample of two periodic Python discrete updates, one Python output and four
     loggers doing no numerics: the floor under any pure-Python system of this shape."""
-    from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder, LeafSystem
     from pydrake.systems.primitives import LogVectorOutput
 
@@ -65,14 +63,7 @@ def framework_overhead(duration: float, period: float, repeat: int) -> float:
     for port in (a.get_output_port(), b.get_output_port(), p.get_output_port(), p.get_output_port()):
         LogVectorOutput(port, builder, period)
     diagram = builder.Build()
-    best = float("inf")
-    for _ in range(repeat):
-        simulator = Simulator(diagram)
-        simulator.Initialize()
-        start = time.perf_counter()
-        simulator.AdvanceTo(duration)
-        best = min(best, time.perf_counter() - start)
-    return best / (round(duration / period) + 1)
+    return best_per_sample(diagram, duration, period, repeat)
 
 
 CASES = [
