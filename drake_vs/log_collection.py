@@ -11,18 +11,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_vs.loops.protocol import LogPlan, Loop, SampleRecord
+from drake_vs.loops.protocol import LoggedSignal, LogPlan, Loop, SampleRecord
 from drake_vs.run_log import RunLog
 
 
 def logged(logger, root_context) -> tuple[np.ndarray, np.ndarray]:
-    """``(times (K,), values (K, m))`` a VectorLogSink holds."""
+    """``(times (K,), values (K, m))`` a VectorLogSink (or a :class:`LoggedSignal`) holds."""
+    if isinstance(logger, LoggedSignal):
+        return logger.logged(root_context)
     log = logger.FindLog(root_context)
     return log.sample_times().copy(), log.data().T.copy()
 
 
 def current_value(logger, root_context) -> np.ndarray:
     """What the logger's input port carries in ``root_context`` (a sample not logged yet)."""
+    if isinstance(logger, LoggedSignal):
+        return logger.current_value(root_context)
     port = logger.get_input_port()
     return np.array(port.Eval(logger.GetMyContextFromRoot(root_context)), dtype=float)
 

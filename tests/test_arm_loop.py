@@ -144,3 +144,75 @@ def test_arm_log_columns_keep_pixels_and_joint_rates_apart(eye_in_hand, tmp_path
     np.testing.assert_allclose(np.column_stack([cols[f"v{i}"] for i in range(4)]),
                                K.normalized_to_pixel(eye_in_hand.log.features.reshape(-1, 4, 2))[..., 1], atol=1e-6)
     np.testing.assert_allclose(cols["qdot0"], eye_in_hand.log.extra_columns["qdot0"], atol=1e-9)
+
+
+def _fast_logs(result, simulator):
+    from drake_vs.log_collection import logged
+
+    return {name: logged(signal, simulator.get_context()) for name, signal in result.loop.logs.fast.items()}
+
+
+def test_a_plant_without_scene_graph_steps_like_one_with_it():
+    """Nothing renders or draws the arm: the plant is built without a SceneGraph (a system less
+    at every 1 kHz step).  The Puma has no collision geometry, so the steps are the same, bit
+    for bit, as the plant's with a SceneGraph (which a view, here a no-op one, asks for)."""
+    s = scenario_with(load_scenario("puma_eye_in_hand"), **{"simulation.duration": 0.5})
+    runs = {}
+    for views in (False, True):
+        simulators = []
+        r = simulate(s, extend=(lambda builder, ports: None) if views else None,
+                     configure=lambda simulator, loop: simulators.append(simulator))
+        runs[views] = r, _fast_logs(r, simulators[0])
+    (bare, bare_fast), (drawn, drawn_fast) = runs[False], runs[True]
+    assert bare.loop.robot.plant.geometry_source_is_registered() is False
+    assert drawn.loop.robot.plant.geometry_source_is_registered() is True
+    assert bare.loop.diagram.GetSubsystemByName("plant") is bare.loop.robot.plant
+    assert not any(system.get_name() == "scene_graph" for system in bare.loop.diagram.GetSystems())
+    columns, drawn_columns = bare.log.columns(), drawn.log.columns()
+    assert columns.keys() == drawn_columns.keys() and len(columns["t"]) == 16
+    for name, values in columns.items():
+        np.testing.assert_array_equal(values, drawn_columns[name], err_msg=name)
+    for name, (t, values) in bare_fast.items():
+        assert len(t) == 501
+        np.testing.assert_array_equal(t, drawn_fast[name][0])
+        np.testing.assert_array_equal(values, drawn_fast[name][1], err_msg=name)
+
+
+def test_each_rate_has_one_logger_with_the_samples_of_one_logger_a_signal():
+    """The frame-rate signals (rows and records) share one VectorLogSink, the torque-rate ones
+    another; each signal reads back what a logger of its own, added to the same diagram, logs:
+    the same times and the same values, bit for bit."""
+    from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+    from drake_vs.log_collection import logged
+    from drake_vs.loops.protocol import LoggedSignal
+
+    s = scenario_with(load_scenario("puma_eye_in_hand"), **{"simulation.duration": 0.5})
+    T = s.controller.period
+    own = {}
+
+    def add_own_loggers(builder, ports):
+        own["camera_pose"] = LogVectorOutput(ports.camera_pose, builder, publish_period=T)
+
+    simulators = []
+    r = simulate(s, extend=add_own_loggers, configure=lambda simulator, loop: simulators.append(simulator))
+    context = simulators[0].get_context()
+    logs = r.loop.logs
+    sinks = [system for system in r.loop.diagram.GetSystems() if isinstance(system, VectorLogSink)]
+    assert sorted(sink.get_name() for sink in sinks if sink not in own.values()) == ["frame_rate_log",
+                                                                                       "torque_rate_log"]
+    signals = [*logs.rows.values(), *logs.fast.values(),
+               *(signal for record in logs.records for signal in (record.sample_time, *record.signals.values()))]
+    assert all(isinstance(signal, LoggedSignal) for signal in signals)
+    t, camera_pose = logged(logs.rows["camera_pose"], context)
+    own_t, own_camera_pose = logged(own["camera_pose"], context)
+    np.testing.assert_array_equal(t, own_t)
+    np.testing.assert_array_equal(camera_pose, own_camera_pose)
+    np.testing.assert_array_equal(camera_pose, r.log.pose_WC)
+    # The torque-rate state against the frame-rate one: the discrete plant's state at a row time
+    # is the one its last step before then gave, which the torque-rate logger shows at the first
+    # torque period from the row time on.
+    t_fast, x = logged(logs.fast["state"], context)
+    _, x_rows = logged(logs.rows["state"], context)
+    assert x.shape == (501, 12) and logged(logs.fast["torque_command"], context)[1].shape == (501, 6)
+    np.testing.assert_array_equal(x[np.searchsorted(t_fast, t)], x_rows)

@@ -4,7 +4,7 @@ Resolved-rate control (``robot.control: resolved_rate``)::
 
     plant ─state─► arm_frame_poses ─camera_pose, target_pose─► point_camera ─features, depths─►
     ibvs_controller ─camera_twist─► resolved_rate_ik ─joint_velocity_command─► commanded_position
-    (q0 + DiscreteTimeIntegrator) ─► desired_state [q_d; qdot_d] ─► pd_acceleration ─► inverse_dynamics
+    (q0 + DiscreteTimeIntegrator) ─► state_and_desired_state [q_d; qdot_d; q; qdot] ─► pd_acceleration ─► inverse_dynamics
     ─generalized_force─► [torque_hold] ─► torque_saturation ─actuation─► plant
 
 The law (``controller.law``: ``ibvs_controller``, or a ``servo_controller`` with, for pbvs and
@@ -34,8 +34,11 @@ differential IK (or the visual computed torque) maps the twist through it, while
 
 Rows are logged once per frame period (features, camera and target poses, plant state,
 applied torque, camera Jacobian condition); the IK's and the extractor's records hold what
-each frame decided; two more loggers record the plant state and the torque command at the
-torque-loop rate, to find every joint or torque limit touched.
+each frame decided; the plant state and the torque command are also logged at the torque-loop
+rate, to find every joint or torque limit touched.  Each rate has one logger
+(``frame_rate_log``, ``torque_rate_log``) of a Multiplexer of its signals: every system in the
+diagram costs at every 1 kHz simulator step, whatever its own rate.  The plant has a SceneGraph
+only when something renders the camera or draws the arm.
 """
 
 from __future__ import annotations
@@ -59,8 +62,8 @@ from drake_vs.loops.parts import (
     add_goal,
     add_judge,
     add_law,
-    add_loggers,
     add_point_camera,
+    add_shared_logger,
     desired_measurement,
     ideal_measurement,
     law_rows,
@@ -111,16 +114,27 @@ def arm_geometry(scenario: Scenario, arm: ArmModel, q0) -> Geometry:
 
 
 @dataclass(frozen=True)
+class RecordPorts:
+    """What a sampled system records of each sample, to be logged at the frame period: its
+    ``sample_time`` port, the ``signals`` it decided, and its ``offset`` after the frame (see
+    :class:`~drake_vs.loops.protocol.SampleRecord`)."""
+
+    sample_time: OutputPort
+    signals: dict[str, OutputPort]
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
 class ArmControl:
     """The law and the joint-level control of an arm loop: the law's ports, the torque command
     (and whether it is already held at the torque period), the resolved-rate parts (None for
-    visual computed torque), and what it adds to the log."""
+    visual computed torque), and what it adds to the log (records and rows)."""
 
     controller: ControllerPorts
     torque_command: OutputPort
     torque_is_held: bool
     resolved_rate: ResolvedRatePorts | None
-    records: list
+    records: list[RecordPorts]
     rows: dict
 
 
@@ -155,13 +169,12 @@ def add_arm_control(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, 
         connect_tracking(builder, controller.system, tracking)
     resolved_rate = add_resolved_rate(builder, controller_arm, robot, q0, controller.camera_twist, T, delay)
     torque_command = add_joint_computed_torque(builder, arm, robot.kp, robot.kd, robot.ki, arm_plant.state,
-                                               resolved_rate.desired_state)
+                                               resolved_rate.desired_position, resolved_rate.desired_velocity)
     ik = resolved_rate.ik
-    ik_record = add_loggers(builder, {"sample_time": ik.sample_time_output, "twist": ik.commanded_twist_output,
-                                      "joint_velocity_command": ik.joint_velocity_command_output},
-                            T, suffix="_ik_record")
-    return ArmControl(controller, torque_command, False, resolved_rate,
-                      [SampleRecord(ik_record.pop("sample_time"), ik_record, offset=delay)], law_rows(controller))
+    ik_record = RecordPorts(ik.sample_time_output, {"twist": ik.commanded_twist_output,
+                                                    "joint_velocity_command": ik.joint_velocity_command_output},
+                            offset=delay)
+    return ArmControl(controller, torque_command, False, resolved_rate, [ik_record], law_rows(controller))
 
 
 def add_arm_judge(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, arm_plant, measurement: Measurement,
@@ -181,16 +194,29 @@ def add_arm_judge(builder: DiagramBuilder, scenario: Scenario, arm: ArmModel, ar
     return judge
 
 
-def add_frame_record(builder: DiagramBuilder, extractor, period: float,
-                     law_signals: dict[str, OutputPort] | None = None) -> SampleRecord:
+def frame_record(extractor, law_signals: dict[str, OutputPort] | None = None) -> RecordPorts:
     """The extractor's record of each frame: what it measured, and ``law_signals`` (the law's
     error, the pose estimate's validity: outputs computed from the measurement the extractor
     holds), so that row k holds the law's error of frame k, the one the judge judged."""
-    logs = add_loggers(builder, {"sample_time": extractor.sample_time_output, "features": extractor.features_output,
-                                 "valid": extractor.valid_output, "measured_depths": extractor.depths_output,
-                                 **(law_signals or {})},
-                       period, suffix="_frame_record")
-    return SampleRecord(logs.pop("sample_time"), logs)
+    return RecordPorts(extractor.sample_time_output, {"features": extractor.features_output,
+                                                      "valid": extractor.valid_output,
+                                                      "measured_depths": extractor.depths_output,
+                                                      **(law_signals or {})})
+
+
+def add_frame_rate_logs(builder: DiagramBuilder, period: float, rows: dict[str, OutputPort],
+                        records: list[RecordPorts]) -> tuple[dict, list[SampleRecord]]:
+    """Every signal logged at the frame period (the rows and the sampled systems' records) in
+    one logger (:func:`~drake_vs.loops.parts.add_shared_logger`).  Returns the row signals and
+    the records, as :class:`~drake_vs.loops.protocol.LoggedSignal`."""
+    ports = {("row", name): port for name, port in rows.items()}
+    for i, record in enumerate(records):
+        ports[(i, "sample_time")] = record.sample_time
+        ports.update({(i, name): port for name, port in record.signals.items()})
+    logged = add_shared_logger(builder, ports, period, "frame_rate")
+    samples = [SampleRecord(logged[(i, "sample_time")], {name: logged[(i, name)] for name in record.signals},
+                            offset=record.offset) for i, record in enumerate(records)]
+    return {name: logged[("row", name)] for name in rows}, samples
 
 
 def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, extend=None) -> Loop:
@@ -216,7 +242,8 @@ def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, exte
     delay = sensor.latency if sensor.rendered else 0.0
     builder = DiagramBuilder()
 
-    arm_plant = add_arm_plant(builder, robot, arm, q0, target)
+    # A SceneGraph only when something renders the camera or draws the arm (the views).
+    arm_plant = add_arm_plant(builder, robot, arm, q0, target, scene_graph=sensor.rendered or extend is not None)
     # The compiled projection where the features enter the law at its samples only; the visual
     # computed torque acts on them every torque period, and its closed loop grows last-bit
     # differences of the projection to 1e-8 in the torques over a run: Python projection there.
@@ -255,10 +282,11 @@ def build_arm_loop(scenario: Scenario, continuous_torque_law: bool = False, exte
         # The law acts (and is judged) on frame k at t_k + latency; at the row times t_k the
         # extractor still holds frame k - 1, so the law's signals join the frame record.
         law_signals = {name: rows.pop(name) for name in law_rows(control.controller)}
-        records.append(add_frame_record(builder, rendered.extractor, T, law_signals))
-    fast = add_loggers(builder, {"state": arm_plant.state, "torque_command": applied}, robot.torque_period,
-                       suffix="_fast_log")
-    plan = LogPlan(T, add_loggers(builder, rows, T), records, fast)
+        records.append(frame_record(rendered.extractor, law_signals))
+    fast = add_shared_logger(builder, {"state": arm_plant.state, "torque_command": applied}, robot.torque_period,
+                             "torque_rate")
+    row_logs, sample_records = add_frame_rate_logs(builder, T, rows, records)
+    plan = LogPlan(T, row_logs, sample_records, fast)
     if extend is not None:
         extend(builder, ViewPorts(arm_plant.camera_pose, arm_plant.target_pose, p_OP, intrinsics, T,
                                   float(goal.depths.mean()), measurement.valid, arm_plant.scene_graph,

@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.controllers import InverseDynamics, InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import (
@@ -43,8 +43,9 @@ from drake_vs.target_model import TargetModel, add_target
 
 @dataclass(frozen=True)
 class ArmPlantPorts:
-    """The simulated arm: its plant, scene graph, robot instance, state port and the poses of
-    the camera and target frames it moves (pose vectors in W)."""
+    """The simulated arm: its plant, scene graph (None when nothing renders or draws the arm),
+    robot instance, state port and the poses of the camera and target frames it moves (pose
+    vectors in W)."""
 
     plant: object
     scene_graph: object
@@ -62,13 +63,21 @@ class ArmPlantPorts:
 
 
 def add_arm_plant(builder: DiagramBuilder, robot: RobotConfig, arm: ArmModel, q0: np.ndarray,
-                  target: TargetModel | None) -> ArmPlantPorts:
-    """The arm's MultibodyPlant (+ SceneGraph) at ``q0``, with the target's model (for a rendered
-    camera) on its parent frame, and the camera and target poses from its state."""
+                  target: TargetModel | None, scene_graph: bool = True) -> ArmPlantPorts:
+    """The arm's MultibodyPlant at ``q0``, with the target's model (for a rendered camera) on its
+    parent frame, and the camera and target poses from its state.
+
+    With ``scene_graph`` (needed to render the camera or draw the arm) the plant is connected to
+    a SceneGraph that holds the models' visuals; without, it is alone: the models have no
+    collision geometry, so the plant computes the same steps either way (bit for bit), and a
+    system less costs less at every simulator step."""
     mount = arm.mount
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=robot.plant_time_step)
+    if scene_graph or target is not None:
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=robot.plant_time_step)
+        scene_graph.set_name("scene_graph")
+    else:
+        plant, scene_graph = builder.AddSystem(MultibodyPlant(time_step=robot.plant_time_step)), None
     plant.set_name("plant")
-    scene_graph.set_name("scene_graph")
     model, _, _ = add_arm_with_frames(plant, mount, robot.joint_limits())
     for name, q_i in zip(puma560.JOINT_NAMES, q0):
         plant.GetJointByName(name, model).set_default_angle(float(q_i))
@@ -116,11 +125,12 @@ def add_rendered_camera(builder: DiagramBuilder, arm_plant: ArmPlantPorts, mount
 @dataclass(frozen=True)
 class ResolvedRatePorts:
     """The differential IK, its commanded position q_d (the integral of its rate) and the
-    desired joint state ``[q_d; qdot_d]`` for the joint controller."""
+    desired joint position and velocity ``q_d``, ``qdot_d`` for the joint controller."""
 
     ik: ResolvedRateIK
     commanded_position: Adder
-    desired_state: OutputPort
+    desired_position: OutputPort
+    desired_velocity: OutputPort
 
 
 def add_resolved_rate(builder: DiagramBuilder, arm: ArmModel, robot: RobotConfig, q0: np.ndarray,
@@ -138,14 +148,12 @@ def add_resolved_rate(builder: DiagramBuilder, arm: ArmModel, robot: RobotConfig
     builder.Connect(start.get_output_port(), commanded.get_input_port(0))
     builder.Connect(displacement.get_output_port(), commanded.get_input_port(1))
     builder.Connect(commanded.get_output_port(), ik.commanded_position_input)
-    desired_state = builder.AddNamedSystem("desired_state", Multiplexer([n, n]))
-    builder.Connect(commanded.get_output_port(), desired_state.get_input_port(0))
-    builder.Connect(ik.joint_velocity_command_output, desired_state.get_input_port(1))
-    return ResolvedRatePorts(ik, commanded, desired_state.get_output_port())
+    return ResolvedRatePorts(ik, commanded, commanded.get_output_port(), ik.joint_velocity_command_output)
 
 
 def add_joint_computed_torque(builder: DiagramBuilder, arm: ArmModel, kp: float, kd: float, ki: float,
-                              estimated_state: OutputPort, desired_state: OutputPort) -> OutputPort:
+                              estimated_state: OutputPort, desired_position: OutputPort,
+                              desired_velocity: OutputPort) -> OutputPort:
     """Joint-space computed torque ``tau = ID(q, qdot, kp (q_d - q) + kd (qdot_d - qdot))``.
 
     With ``ki = 0`` it is Drake's ``InverseDynamics`` fed by a ``MatrixGain`` PD: stateless,
@@ -157,15 +165,20 @@ def add_joint_computed_torque(builder: DiagramBuilder, arm: ArmModel, kp: float,
     """
     n = arm.num_joints
     if ki > 0:
+        desired_state = builder.AddNamedSystem("desired_state", Multiplexer([n, n]))
+        builder.Connect(desired_position, desired_state.get_input_port(0))
+        builder.Connect(desired_velocity, desired_state.get_input_port(1))
         controller = builder.AddNamedSystem(
             "inverse_dynamics_controller",
             InverseDynamicsController(arm.plant, np.full(n, kp), np.full(n, ki), np.full(n, kd), False))
         builder.Connect(estimated_state, controller.get_input_port_estimated_state())
-        builder.Connect(desired_state, controller.get_input_port_desired_state())
+        builder.Connect(desired_state.get_output_port(), controller.get_input_port_desired_state())
         return controller.get_output_port_control()
-    errors = builder.AddNamedSystem("state_and_desired_state", Multiplexer([2 * n, 2 * n]))
-    builder.Connect(desired_state, errors.get_input_port(0))
-    builder.Connect(estimated_state, errors.get_input_port(1))
+    # [q_d; qdot_d; q; qdot] in one Multiplexer (the PD's input, as [desired state; state]).
+    errors = builder.AddNamedSystem("state_and_desired_state", Multiplexer([n, n, 2 * n]))
+    builder.Connect(desired_position, errors.get_input_port(0))
+    builder.Connect(desired_velocity, errors.get_input_port(1))
+    builder.Connect(estimated_state, errors.get_input_port(2))
     I = np.eye(n)
     pd = builder.AddNamedSystem("pd_acceleration", MatrixGain(np.hstack([kp * I, kd * I, -kp * I, -kd * I])))
     builder.Connect(errors.get_output_port(), pd.get_input_port())

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder, OutputPort
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, LogVectorOutput, Multiplexer, VectorLogSink
 
 from drake_vs.control_law import IbvsParameters
 from drake_vs.features import Law, ServoParameters
 from drake_vs.intrinsics import CameraIntrinsics
-from drake_vs.loops.protocol import ControllerPorts, Goal, Measurement, PosePorts
+from drake_vs.loops.protocol import ControllerPorts, Goal, LoggedSignal, Measurement, PosePorts
 from drake_vs.projection import project_points, transform_points
 from drake_vs.scenario import Geometry, Scenario, ScenarioError
 from drake_vs.se3 import pose_vector_from_rigid_transform
@@ -231,3 +231,20 @@ def add_loggers(builder: DiagramBuilder, ports: dict[str, OutputPort], period: f
         logger.set_name(name + suffix)
         loggers[name] = logger
     return loggers
+
+
+def add_shared_logger(builder: DiagramBuilder, ports: dict[str, OutputPort], period: float,
+                      name: str) -> dict[str, LoggedSignal]:
+    """One VectorLogSink ``<name>_log`` publishing every ``period`` s (0: every step) of a
+    Multiplexer ``<name>_signals`` of ``ports``, in their order; each signal is read back as
+    its columns (:class:`LoggedSignal`).  The same samples, values and times as one logger per
+    port (:func:`add_loggers`) with two systems instead of one per signal: each system in a
+    diagram costs every simulator step, whatever its own rate (``benchmarks/bench_arm_steps.py``)."""
+    sizes = [port.size() for port in ports.values()]
+    signals = builder.AddNamedSystem(f"{name}_signals", Multiplexer(sizes))
+    for i, port in enumerate(ports.values()):
+        builder.Connect(port, signals.get_input_port(i))
+    logger = LogVectorOutput(signals.get_output_port(), builder, publish_period=period)
+    logger.set_name(f"{name}_log")
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
+    return {key: LoggedSignal(logger, int(start), int(size)) for key, start, size in zip(ports, starts, sizes)}

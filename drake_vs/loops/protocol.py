@@ -101,6 +101,29 @@ class ViewPorts:
     point_colors: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class LoggedSignal:
+    """One signal of a VectorLogSink that logs several at once: columns ``[start, start + size)``
+    of ``logger``, whose input is a Multiplexer of the signals (one logger and one publish event
+    a period for all of them, instead of one each: every system in a diagram costs each
+    simulator step, whatever its rate; see :func:`drake_vs.loops.parts.add_shared_logger`)."""
+
+    logger: VectorLogSink
+    start: int
+    size: int
+
+    def logged(self, root_context) -> tuple[np.ndarray, np.ndarray]:
+        """``(times (K,), values (K, size))`` logged so far."""
+        log = self.logger.FindLog(root_context)
+        return log.sample_times().copy(), log.data()[self.start:self.start + self.size].T.copy()
+
+    def current_value(self, root_context) -> np.ndarray:
+        """What the signal carries in ``root_context`` (a sample not logged yet)."""
+        port = self.logger.get_input_port()
+        value = port.Eval(self.logger.GetMyContextFromRoot(root_context))
+        return np.array(value[self.start:self.start + self.size], dtype=float)
+
+
 @dataclass
 class SampleRecord:
     """A sampled system's record of what each of its samples acted on.
@@ -111,8 +134,8 @@ class SampleRecord:
     ``k T + offset`` (a rendered loop's IK samples ``latency`` after the frame).
     """
 
-    sample_time: VectorLogSink
-    signals: dict[str, VectorLogSink]
+    sample_time: VectorLogSink | LoggedSignal
+    signals: dict[str, VectorLogSink | LoggedSignal]
     offset: float = 0.0
 
 
@@ -131,9 +154,9 @@ class LogPlan:
     """
 
     period: float | None
-    rows: dict[str, VectorLogSink]
+    rows: dict[str, VectorLogSink | LoggedSignal]
     records: list[SampleRecord] = field(default_factory=list)
-    fast: dict[str, VectorLogSink] = field(default_factory=dict)
+    fast: dict[str, VectorLogSink | LoggedSignal] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -149,7 +172,8 @@ class RobotParts:
 
     Attributes:
         arm: the controllers' model of the robot (:class:`drake_vs.arm_model.ArmModel`).
-        plant: the simulated MultibodyPlant (with SceneGraph); ``model_instance`` the robot in it.
+        plant: the simulated MultibodyPlant (with a SceneGraph when it is rendered or drawn); ``model_instance``
+            the robot in it.
         q_initial: initial joint angles (rad).
         torque_limits: the saturation's limits (N m).
         ik: the resolved-rate differential IK (None for visual computed torque).
