@@ -137,3 +137,48 @@ def test_visual_computed_torque_autodiff_copy_agrees(rng):
     # difference for Jdot, so the outer step is larger and the tolerance looser).
     J_ad, J_fd = autodiff_and_finite_difference_jacobians(vct, inputs, "robot_state", "actuation", step=1e-5)
     np.testing.assert_allclose(J_ad, J_fd, atol=1e-4 * np.abs(J_fd).max())
+
+
+def test_commanded_position_is_bit_for_bit_an_integrator_plus_the_start(rng):
+    """The arm loop's q_d (one AffineSystem) against what it replaced, Drake's
+    DiscreteTimeIntegrator plus an Adder of the constant q0, in one diagram driven by the same
+    held joint rates (changing every 33 steps, signs and magnitudes mixed): equal bit for bit
+    at every one of 2000 steps."""
+    from pydrake.systems.framework import DiagramBuilder, LeafSystem
+    from pydrake.systems.primitives import Adder, ConstantVectorSource, DiscreteTimeIntegrator, LogVectorOutput
+
+    from drake_vs.loops.arm_parts import commanded_position_system, set_commanded_displacement
+
+    h, n = 0.001, 6
+    q0 = rng.uniform(-3, 3, n)
+    rates = rng.normal(0, 1, (70, n)) * np.logspace(-6, 0, n)
+
+    class HeldRates(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.DeclareVectorOutputPort("rate", n, lambda c, out: out.SetFromVector(
+                rates[min(int(round(c.get_time() / h)) // 33, len(rates) - 1)]))
+
+    builder = DiagramBuilder()
+    rate = builder.AddSystem(HeldRates())
+    new = builder.AddSystem(commanded_position_system(q0, h))
+    builder.Connect(rate.get_output_port(), new.get_input_port())
+    integral = builder.AddSystem(DiscreteTimeIntegrator(n, h))
+    builder.Connect(rate.get_output_port(), integral.get_input_port())
+    start, old = builder.AddSystem(ConstantVectorSource(q0)), builder.AddSystem(Adder(2, n))
+    builder.Connect(start.get_output_port(), old.get_input_port(0))
+    builder.Connect(integral.get_output_port(), old.get_input_port(1))
+    logs = [LogVectorOutput(system.get_output_port(), builder, publish_period=h) for system in (new, old)]
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(2.0)
+    context = simulator.get_context()
+    new_log, old_log = (log.FindLog(context) for log in logs)
+    assert new_log.data().shape == (n, 2001)
+    np.testing.assert_array_equal(new_log.sample_times(), old_log.sample_times())
+    np.testing.assert_array_equal(new_log.data(), old_log.data())
+    assert np.all(new_log.data()[:, -1] != q0)
+    # Setting the integral (the arm analysis' one-frame map) sets q_d = q0 + it.
+    mutable = simulator.get_mutable_context()
+    set_commanded_displacement(new, new.GetMyMutableContextFromRoot(mutable), np.arange(n))
+    np.testing.assert_array_equal(new.get_output_port().Eval(new.GetMyContextFromRoot(mutable)), q0 + np.arange(n))

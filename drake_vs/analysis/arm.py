@@ -28,6 +28,7 @@ from drake_vs.analysis.linearization import finite_difference_state_matrix
 from drake_vs.analysis.local import sorted_eigenvalues
 from drake_vs.arm_model import solve_configuration
 from drake_vs.loops import Loop, build_arm_loop
+from drake_vs.loops.arm_parts import set_commanded_displacement
 from drake_vs.scenario import Scenario, checked_transform, scenario_with
 
 
@@ -110,7 +111,6 @@ def one_frame_map(scenario: Scenario, step: float = 1e-5) -> ArmLinearization:
     q_star = equilibrium_configuration(loop)
     T = scenario.controller.period
     n = 6
-    displacement = loop.diagram.GetSubsystemByName("commanded_displacement")
     robot = loop.robot
     plant, model, ik, commanded = robot.plant, robot.model_instance, robot.ik, robot.commanded_position
 
@@ -118,7 +118,7 @@ def one_frame_map(scenario: Scenario, step: float = 1e-5) -> ArmLinearization:
         plant_context = plant.GetMyMutableContextFromRoot(context)
         plant.SetPositions(plant_context, model, z[:n])
         plant.SetVelocities(plant_context, model, z[n:2 * n])
-        displacement.set_integral_value(displacement.GetMyMutableContextFromRoot(context), z[2 * n:3 * n] - robot.q_initial)
+        set_commanded_displacement(commanded, commanded.GetMyMutableContextFromRoot(context), z[2 * n:3 * n] - robot.q_initial)
         ik.set_joint_velocity_command(ik.GetMyMutableContextFromRoot(context), z[3 * n:4 * n])
 
     def get_state(context):

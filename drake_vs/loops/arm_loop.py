@@ -4,7 +4,7 @@ Resolved-rate control (``robot.control: resolved_rate``)::
 
     plant ─state─► arm_frame_poses ─camera_pose, target_pose─► point_camera ─features, depths─►
     ibvs_controller ─camera_twist─► resolved_rate_ik ─joint_velocity_command─► commanded_position
-    (q0 + DiscreteTimeIntegrator) ─► state_and_desired_state [q_d; qdot_d; q; qdot] ─► pd_acceleration ─► inverse_dynamics
+    (q0 + the discrete integral) ─► state_and_desired_state [q_d; qdot_d; q; qdot] ─► pd_acceleration ─► inverse_dynamics
     ─generalized_force─► [torque_hold] ─► torque_saturation ─actuation─► plant
 
 The law (``controller.law``: ``ibvs_controller``, or a ``servo_controller`` with, for pbvs and

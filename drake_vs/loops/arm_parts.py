@@ -19,9 +19,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.controllers import InverseDynamics, InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import (
-    Adder,
-    ConstantVectorSource,
-    DiscreteTimeIntegrator,
+    AffineSystem,
     MatrixGain,
     Multiplexer,
     Saturation,
@@ -128,25 +126,38 @@ class ResolvedRatePorts:
     desired joint position and velocity ``q_d``, ``qdot_d`` for the joint controller."""
 
     ik: ResolvedRateIK
-    commanded_position: Adder
+    commanded_position: AffineSystem
     desired_position: OutputPort
     desired_velocity: OutputPort
+
+
+def commanded_position_system(q0: np.ndarray, time_step: float) -> AffineSystem:
+    """``q_d = q0 + x``, ``x[k+1] = x[k] + h u[k]`` (``x[0] = 0``): the commanded position, the
+    integral of the joint-rate command ``u`` from ``q0`` at the torque period ``h``, as one
+    discrete AffineSystem (A = I, B = h I, C = I, D = 0, y0 = q0).  Bit for bit Drake's
+    ``DiscreteTimeIntegrator(n, h)`` (``x + h u``) plus an ``Adder`` of a constant ``q0``
+    (``q0 + x``): the identity's products are exact and D = 0 is skipped.  One system instead
+    of three, whose output depends on its state only."""
+    n = len(q0)
+    I = np.eye(n)
+    return AffineSystem(A=I, B=time_step * I, f0=np.zeros(n), C=I, D=np.zeros((n, n)),
+                        y0=np.asarray(q0, dtype=float), time_period=time_step)
+
+
+def set_commanded_displacement(system: AffineSystem, context, displacement: np.ndarray) -> None:
+    """Set the integral ``x = q_d - q0`` of :func:`commanded_position_system` in its context."""
+    context.SetDiscreteState(np.asarray(displacement, dtype=float))
 
 
 def add_resolved_rate(builder: DiagramBuilder, arm: ArmModel, robot: RobotConfig, q0: np.ndarray,
                       camera_twist: OutputPort, period: float, offset: float) -> ResolvedRatePorts:
     """The camera twist through differential IK every ``period`` (at ``offset`` after each
     frame) to joint rates, integrated at the torque period to q_d (exact for a held rate)."""
-    n = arm.num_joints
     ik = builder.AddNamedSystem("resolved_rate_ik", ResolvedRateIK(arm, period, robot.velocity_limit_scale,
                                                                     offset=offset))
     builder.Connect(camera_twist, ik.camera_twist_input)
-    displacement = builder.AddNamedSystem("commanded_displacement", DiscreteTimeIntegrator(n, robot.torque_period))
-    builder.Connect(ik.joint_velocity_command_output, displacement.get_input_port())
-    start = builder.AddNamedSystem("initial_position", ConstantVectorSource(q0))
-    commanded = builder.AddNamedSystem("commanded_position", Adder(2, n))
-    builder.Connect(start.get_output_port(), commanded.get_input_port(0))
-    builder.Connect(displacement.get_output_port(), commanded.get_input_port(1))
+    commanded = builder.AddNamedSystem("commanded_position", commanded_position_system(q0, robot.torque_period))
+    builder.Connect(ik.joint_velocity_command_output, commanded.get_input_port())
     builder.Connect(commanded.get_output_port(), ik.commanded_position_input)
     return ResolvedRatePorts(ik, commanded, commanded.get_output_port(), ik.joint_velocity_command_output)
 
