@@ -23,6 +23,10 @@ CASES = [
     ("puma_eye_in_hand, continuous plant, rk3 1e-6", "puma_eye_in_hand",
      {"robot.plant_time_step": 0.0, "simulation.integrator.integration_scheme": "runge_kutta3",
       "simulation.integrator.max_step_size": 0.01}),
+    # Not exact: a 2 ms plant and torque period moves the trajectories (features 6e-4, joint angles
+    # 5e-4, joint rates 1e-2, torques 4e-2 of their largest magnitudes; the same convergence time).
+    ("puma_eye_in_hand, discrete plant and torque at 2 ms", "puma_eye_in_hand",
+     {"robot.plant_time_step": 0.002, "robot.torque_period": 0.002}),
     ("puma_eye_to_hand, discrete plant (shipped)", "puma_eye_to_hand", {}),
     ("puma_eye_to_hand, continuous plant, rk2 1 ms", "puma_eye_to_hand", {"robot.plant_time_step": 0.0}),
     ("puma_dynamic_vs, discrete plant (shipped)", "puma_dynamic_vs", {}),
