@@ -8,7 +8,7 @@ Run:  python benchmarks/bench_arm_callbacks.py [--scenario puma_eye_in_hand] [--
 2. CPU time of ``AdvanceTo`` (best of ``--repeat``, interleaved) for: the shipped diagram; the
    same with the camera, law and IK at 1 Hz (``controller.period = 1``: what is left is the
    discrete plant and the all-C++ 1 kHz torque loop with its loggers); and the discrete plant
-   alone under zero torque.
+   alone, held by its gravity torque (``bench_arm_steps.py`` splits the step further).
 """
 
 from __future__ import annotations
@@ -60,13 +60,16 @@ def count_python_calls(scenario, duration):
 
 
 def plant_alone(scenario):
-    """The scenario's robot model in a discrete plant at its time step, zero torque."""
+    """The scenario's robot model in a discrete plant at its time step, held by its gravity
+    torque at the ready pose (it stays put).  Under zero torque (before) the arm fell onto its
+    joint limits, whose SAP constraints made each step several times dearer than the loop's."""
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=scenario.robot.plant_time_step)
     puma560.add_puma560(plant)
     plant.Finalize()
-    zero = builder.AddSystem(ConstantVectorSource(np.zeros(plant.num_actuators())))
-    builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
+    gravity = -plant.CalcGravityGeneralizedForces(plant.CreateDefaultContext())
+    hold = builder.AddSystem(ConstantVectorSource(gravity))
+    builder.Connect(hold.get_output_port(), plant.get_actuation_input_port())
     return Simulator(builder.Build())
 
 
@@ -94,7 +97,7 @@ def main() -> None:
     slow_frames = scenario_with(scenario, **{"controller.period": 1.0})
     variants = {"shipped diagram": lambda: loop_simulator(scenario),
                 "camera, law and IK at 1 Hz (plant + C++ torque loop)": lambda: loop_simulator(slow_frames),
-                "the discrete plant alone (zero torque)": lambda: plant_alone(scenario)}
+                "the discrete plant alone (held by its gravity torque)": lambda: plant_alone(scenario)}
     best = {label: float("inf") for label in variants}
     for _ in range(args.repeat):
         for label, make in variants.items():
