@@ -446,6 +446,7 @@ class DotDetector:
         self.num_dots = self.colors.shape[0]
         self._projection = _hue_projection(dot_hues(self.colors))
         self._tracker = _compiled_tracker(self._projection, self.params) if compiled else None
+        self._all_valid = ("",) * self.num_dots
         if self._tracker is not None and not _tracker_reproduces_python(self):
             self._tracker = None
 
@@ -475,6 +476,13 @@ class DotDetector:
         n, params = self.num_dots, self.params
         if previous is not None and previous.num_dots != n:
             raise ValueError(f"previous detections are for {previous.num_dots} dots, the detector has {n} colours")
+        compiled = None
+        if previous is not None and self._tracker is not None and previous.valid.all():
+            # The compiled tracker in the windows of tracking_windows (computed there, the same
+            # numbers); when it tracks every dot, nothing else is left to decide.
+            compiled = self._tracker.track_previous(image, previous.centroids, previous.areas)
+            if compiled[2].all():
+                return self._tracked(*compiled)
         H, W = image.shape[:2]
         if previous is None:
             windows = np.full((n, 4), -1, dtype=np.int64)
@@ -489,7 +497,8 @@ class DotDetector:
             labels = self.classify(image)
             regions = self._colour_boxes(labels)
         elif self._tracker is not None:  # compiled; the dots it did not find valid are decided below
-            centroids, areas, tracked = self._tracker.track(image, windows, previous.areas)
+            centroids, areas, tracked = (compiled if compiled is not None
+                                         else self._tracker.track(image, windows, previous.areas))
             labels = None if tracked.all() else self._window_labels(image, windows)
         else:  # classify only inside the windows, grown by the blob measurement's padding
             labels = self._window_labels(image, windows)
@@ -509,6 +518,14 @@ class DotDetector:
         for a in (centroids, areas, valid, full):
             a.flags.writeable = False
         return DotDetections(centroids=centroids, areas=areas, valid=valid, reasons=tuple(reasons),
+                             searched_full_image=full)
+
+    def _tracked(self, centroids, areas, tracked):
+        """The detections of a frame in which the compiled tracker found every dot valid."""
+        full = np.zeros(self.num_dots, dtype=bool)
+        for a in (centroids, areas, tracked, full):
+            a.flags.writeable = False
+        return DotDetections(centroids=centroids, areas=areas, valid=tracked, reasons=self._all_valid,
                              searched_full_image=full)
 
     def _window_labels(self, image, windows):
@@ -549,7 +566,7 @@ def _compiled_tracker(projection, params: DotDetectorParams):
     return module.DotTracker(projection, float(p.min_saturation), float(p.min_value), p.cos_hue_tolerance,
                              p.chroma_prefilter, float(p.min_area),
                              float(p.max_area), int(p.edge_band), int(p.border_margin), int(p.merge_distance),
-                             float(p.max_area_change))
+                             float(p.max_area_change), float(p.window_radius_factor), float(p.window_margin))
 
 
 _PROBE_VERDICTS: dict = {}

@@ -112,7 +112,7 @@ class KernelsUnavailableWarning(RuntimeWarning):
 
 #: The extension's API this Python side expects (``_native.API_VERSION``, src/module.cpp): an
 #: extension built from older or newer sources (a checkout updated without a rebuild) is not used.
-API_VERSION = 5
+API_VERSION = 6
 
 
 def _load():

@@ -18,22 +18,31 @@
 // Python reference for that dot, which then also writes the reason.  Full-frame searches
 // (first frame, re-acquisition) stay in Python.
 //
+// Where the time goes (5 dots of radius 12 at 640 x 480: ~10,000 window pixels per dot, ~500 of
+// them dot-coloured): the integer chroma prefilter runs on whole rows (8 RGBA pixels per AVX2
+// step), the float classification only on the few pixels that pass it, the blob search on runs
+// of colour k collected while classifying, and the measurement on the blob's padded crop only.
+//
 // Compile with -ffp-contract=off: the float expressions here must round as written.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <limits>
 #include <vector>
 
-// The tracker's code is compiled for CPUs with FMA (x86-64): the std::fma calls it makes on
-// purpose then become single instructions instead of calls into libm (about 10% of a frame;
-// the results are the same, fma being exactly rounded either way).  Callers must check
-// tracker_supported() before constructing a DotTracker.
+// The tracker's code is compiled for x86-64 CPUs with AVX2 and FMA (x86-64-v3: every x86-64
+// CPU with FMA since 2013): the std::fma calls it makes on purpose become single instructions
+// instead of calls into libm (fma is exactly rounded either way), and its 8-lane loops use
+// 256-bit integer and float registers.  Callers must check tracker_supported() before
+// constructing a DotTracker (the Python path runs elsewhere, with the same results).
 #if defined(__x86_64__) && defined(__GNUC__)
 #define DRAKE_VS_DOTS_FMA_TARGET 1
+#include <immintrin.h>
 #pragma GCC push_options
-#pragma GCC target("fma")
+#pragma GCC target("avx2,fma")
 #endif
 
 namespace drake_vs_kernels {
@@ -96,10 +105,35 @@ inline float pairwise_sum(const float* a, long n, long stride) {
   return pairwise_sum(a, n2, stride) + pairwise_sum(a + n2 * stride, n - n2, stride);
 }
 
+// pairwise_sum at stride 1, its 8 accumulators as one 8-lane vector (the same additions).
+inline float pairwise_sum_contiguous(const float* a, long n) {
+  typedef float v8f __attribute__((vector_size(32)));
+  if (n < 8) {
+    float res = -0.0f;
+    for (long i = 0; i < n; ++i) res += a[i];
+    return res;
+  }
+  if (n <= 128) {
+    v8f r, x;
+    std::memcpy(&r, a, sizeof r);
+    long i = 8;
+    for (; i < n - (n % 8); i += 8) {
+      std::memcpy(&x, a + i, sizeof x);
+      r += x;
+    }
+    float res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+    for (; i < n; ++i) res += a[i];
+    return res;
+  }
+  long n2 = n / 2;
+  n2 -= n2 % 8;
+  return pairwise_sum_contiguous(a, n2) + pairwise_sum_contiguous(a + n2, n - n2);
+}
+
 // numpy's float32 add.reduce over n values: the identity 0, plus the pairwise sum.
 inline float numpy_sum(const float* a, long n, long stride = 1) {
   float out = 0.0f;
-  out += pairwise_sum(a, n, stride);
+  out += stride == 1 ? pairwise_sum_contiguous(a, n) : pairwise_sum(a, n, stride);
   return out;
 }
 
@@ -111,56 +145,268 @@ struct TrackerParams {
   double min_area = 10.0, max_area = 40000.0;
   int edge_band = 2, border_margin = 2, merge_distance = 2;
   double max_area_change = 2.0;
+  double window_radius_factor = 3.0, window_margin = 8.0;
   int pad() const { return edge_band + std::max(merge_distance, 2) + 1; }
 };
 
-// An (H, W, C) uint8 image, C >= 3, C-contiguous.
+// An (H, W, C) uint8 image, C >= 3, at any strides (bytes, possibly negative).
 struct ImageView {
   const std::uint8_t* data;
   long H, W, C;
-  const std::uint8_t* at(long r, long c) const { return data + (r * W + c) * C; }
+  long row_stride, pixel_stride, channel_stride;
+  const std::uint8_t* at(long r, long c) const { return data + r * row_stride + c * pixel_stride; }
+  // Whether the rows can be read 4 bytes per pixel (RGBA, or RGB pixels 4 bytes apart).
+  bool four_byte_pixels() const { return pixel_stride == 4 && channel_stride == 1; }
 };
+
+// A C-contiguous (H, W, C) image.
+inline ImageView contiguous_image(const std::uint8_t* data, long H, long W, long C) {
+  return ImageView{data, H, W, C, W * C, C, 1};
+}
 
 struct DotResult {
   bool tracked = false;  // false: not tracked here (the Python reference decides)
   double u = 0.0, v = 0.0, area = 0.0;
 };
 
+// 8-lane vectors (GCC vector extensions: AVX on x86-64, pairs of NEON registers elsewhere).
+// Every lane computes what the scalar code would, in the same order.
+typedef float v8f __attribute__((vector_size(32)));
+typedef int v8i __attribute__((vector_size(32)));
+
+template <class V, class T>
+inline V load8(const T* p) {
+  V v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+template <class V, class T>
+inline void store8(T* p, V v) {
+  std::memcpy(p, &v, sizeof v);
+}
+// 8 bytes widened to 8 ints (unsigned, signed); the lanes of a comparison's result as bits.
+inline v8i load_u8(const std::uint8_t* p) {
+#ifdef DRAKE_VS_DOTS_FMA_TARGET
+  return reinterpret_cast<v8i>(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
+#else
+  return v8i{p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7]};
+#endif
+}
+inline v8i load_s8(const std::int8_t* p) {
+#ifdef DRAKE_VS_DOTS_FMA_TARGET
+  return reinterpret_cast<v8i>(_mm256_cvtepi8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
+#else
+  return v8i{p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7]};
+#endif
+}
+inline unsigned lane_bits(v8i mask) {
+#ifdef DRAKE_VS_DOTS_FMA_TARGET
+  return static_cast<unsigned>(_mm256_movemask_ps(reinterpret_cast<__m256>(mask)));
+#else
+  unsigned bits = 0;
+  for (int l = 0; l < 8; ++l) bits |= (mask[l] != 0) << l;
+  return bits;
+#endif
+}
+inline v8f fma8(v8f a, v8f b, v8f c) {
+#ifdef DRAKE_VS_DOTS_FMA_TARGET
+  return reinterpret_cast<v8f>(_mm256_fmadd_ps(reinterpret_cast<__m256>(a), reinterpret_cast<__m256>(b),
+                                               reinterpret_cast<__m256>(c)));
+#else
+  v8f r;
+  for (int l = 0; l < 8; ++l) r[l] = std::fma(a[l], b[l], c[l]);
+  return r;
+#endif
+}
+inline long round_up8(long n) { return (n + 7) & ~7L; }
+inline v8f splat(float x) { return v8f{x, x, x, x, x, x, x, x}; }
+inline v8i splat(int x) { return v8i{x, x, x, x, x, x, x, x}; }
+
+// The constants of the per-pixel colour test (dots.py's _classify).
+struct Classifier {
+  const float* P;  // 3 x (2 + n), row-major
+  int n;
+  float min_value, min_saturation, cos_tolerance;
+  double cos2;  // cos_tolerance^2, exact
+
+  // The label of a pixel whose chroma passed the integer prefilter: -1 or the nearest hue.
+  int pixel(int R, int G, int B) const {
+    const int mx = std::max(std::max(R, G), B);
+    const int chroma = mx - std::min(std::min(R, G), B);
+    const float mxs = static_cast<float>(mx);
+    if (!(mxs >= min_value && static_cast<float>(chroma) >= min_saturation * mxs)) return -1;
+    const int m = 2 + n;
+    const float *P0 = P, *P1 = P + m, *P2 = P + 2 * m;
+    const float fr = static_cast<float>(R), fg = static_cast<float>(G), fb = static_cast<float>(B);
+    const float x0 = std::fma(fb, P2[0], std::fma(fg, P1[0], fr * P0[0]));
+    const float x1 = std::fma(fb, P2[1], std::fma(fg, P1[1], fr * P0[1]));
+    int best = 0;
+    float xb = std::fma(fb, P2[2], std::fma(fg, P1[2], fr * P0[2]));
+    for (int j = 1; j < n; ++j) {
+      const float x = std::fma(fb, P2[2 + j], std::fma(fg, P1[2 + j], fr * P0[2 + j]));
+      if (x > xb) xb = x, best = j;
+    }
+    return hue_within(x0, x1, xb) ? best : -1;
+  }
+
+  // xb >= cos_tolerance * hypotf(x0, x1), decided without hypotf unless it is close: the
+  // float32 product is within 3 ulps of cos * |(x0, x1)|, far inside the 1e-5 margin.
+  bool hue_within(float x0, float x1, float xb) const {
+    if (xb < 0.0f) return false;
+    const double lhs = static_cast<double>(xb) * xb;
+    const double rhs = cos2 * (static_cast<double>(x0) * x0 + static_cast<double>(x1) * x1);
+    if (lhs > rhs * (1.0 + 1e-5)) return true;
+    if (lhs < rhs * (1.0 - 1e-5)) return false;
+    return xb >= cos_tolerance * std::hypot(x0, x1);
+  }
+};
+
+#ifdef DRAKE_VS_DOTS_FMA_TARGET
+// The columns c in [c0, c1) of a row of 4-byte pixels px whose chroma (max - min of the first
+// three bytes) is >= pre, appended to cols; returns the new end.
+inline int* prefilter_avx2(const std::uint8_t* px, long c0, long c1, int pre,
+                                                               int* cols) {
+  const __m256i threshold = _mm256_set1_epi8(static_cast<char>(pre));
+  long c = c0;
+  for (; c + 8 <= c1; c += 8, px += 32) {
+    const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(px));
+    const __m256i g = _mm256_srli_epi32(v, 8), b = _mm256_srli_epi32(v, 16);
+    const __m256i mx = _mm256_max_epu8(_mm256_max_epu8(v, g), b);
+    const __m256i chroma = _mm256_sub_epi8(mx, _mm256_min_epu8(_mm256_min_epu8(v, g), b));
+    // Byte 0 of each pixel holds its chroma; chroma >= pre (unsigned) <=> max(chroma, pre) == chroma.
+    unsigned mask = static_cast<unsigned>(
+        _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_max_epu8(chroma, threshold), chroma))) & 0x11111111u;
+    while (mask) {
+      *cols++ = static_cast<int>(c + (__builtin_ctz(mask) >> 2));
+      mask &= mask - 1;
+    }
+  }
+  if (c < c1 && c1 - c0 >= 8) {  // the last 8 pixels again, those already seen masked off
+    const long start = c1 - 8;
+    const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(px - 4 * (c - start)));
+    const __m256i g = _mm256_srli_epi32(v, 8), b = _mm256_srli_epi32(v, 16);
+    const __m256i mx = _mm256_max_epu8(_mm256_max_epu8(v, g), b);
+    const __m256i chroma = _mm256_sub_epi8(mx, _mm256_min_epu8(_mm256_min_epu8(v, g), b));
+    unsigned mask = static_cast<unsigned>(
+        _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_max_epu8(chroma, threshold), chroma))) & 0x11111111u;
+    mask &= ~((1u << (4 * (c - start))) - 1u);
+    while (mask) {
+      *cols++ = static_cast<int>(start + (__builtin_ctz(mask) >> 2));
+      mask &= mask - 1;
+    }
+    return cols;
+  }
+  for (; c < c1; ++c, px += 4) {
+    const int R = px[0], G = px[1], B = px[2];
+    if (std::max(std::max(R, G), B) - std::min(std::min(R, G), B) >= pre) *cols++ = static_cast<int>(c);
+  }
+  return cols;
+}
+
+// Classifier::pixel on the 4-byte pixels at base + offsets[i] (bytes), i < count, 8 at a time,
+// into out[i] (count rounded up to a multiple of 8: offsets and out must hold that many, the
+// extra offsets valid ones).
+inline void classify_avx2(const Classifier& k, const std::uint8_t* base, const int* offsets, long count, int* out) {
+  const int m = 2 + k.n;
+  const float *P0 = k.P, *P1 = k.P + m, *P2 = k.P + 2 * m;
+  const __m256i byte = _mm256_set1_epi32(0xFF);
+  const __m256 min_value = _mm256_set1_ps(k.min_value), min_saturation = _mm256_set1_ps(k.min_saturation);
+  const __m256d cos2 = _mm256_set1_pd(k.cos2), above = _mm256_set1_pd(1.0 + 1e-5), below = _mm256_set1_pd(1.0 - 1e-5);
+  auto project = [&](__m256 r, __m256 g, __m256 b, int j) {
+    return _mm256_fmadd_ps(b, _mm256_set1_ps(P2[j]), _mm256_fmadd_ps(g, _mm256_set1_ps(P1[j]),
+                                                                      _mm256_mul_ps(r, _mm256_set1_ps(P0[j]))));
+  };
+  for (long i = 0; i < count; i += 8) {
+    const __m256i idx = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(offsets + i));
+    const __m256i px = _mm256_i32gather_epi32(reinterpret_cast<const int*>(base), idx, 1);
+    const __m256i R = _mm256_and_si256(px, byte), G = _mm256_and_si256(_mm256_srli_epi32(px, 8), byte),
+                  B = _mm256_and_si256(_mm256_srli_epi32(px, 16), byte);
+    const __m256i mx = _mm256_max_epi32(_mm256_max_epi32(R, G), B);
+    const __m256i mn = _mm256_min_epi32(_mm256_min_epi32(R, G), B);
+    const __m256 mxs = _mm256_cvtepi32_ps(mx), chroma = _mm256_cvtepi32_ps(_mm256_sub_epi32(mx, mn));
+    const __m256 fr = _mm256_cvtepi32_ps(R), fg = _mm256_cvtepi32_ps(G), fb = _mm256_cvtepi32_ps(B);
+    const __m256 x0 = project(fr, fg, fb, 0), x1 = project(fr, fg, fb, 1);
+    __m256 xb = project(fr, fg, fb, 2);
+    __m256i best = _mm256_setzero_si256();
+    for (int j = 1; j < k.n; ++j) {
+      const __m256 x = project(fr, fg, fb, 2 + j);
+      const __m256 gt = _mm256_cmp_ps(x, xb, _CMP_GT_OQ);
+      xb = _mm256_blendv_ps(xb, x, gt);
+      best = _mm256_blendv_epi8(best, _mm256_set1_epi32(j), _mm256_castps_si256(gt));
+    }
+    const __m256 ok = _mm256_and_ps(
+        _mm256_and_ps(_mm256_cmp_ps(mxs, min_value, _CMP_GE_OQ),
+                      _mm256_cmp_ps(chroma, _mm256_mul_ps(min_saturation, mxs), _CMP_GE_OQ)),
+        _mm256_cmp_ps(xb, _mm256_setzero_ps(), _CMP_GE_OQ));
+    unsigned yes = 0, no = 0;
+    for (int half = 0; half < 2; ++half) {
+      const __m128 b4 = half ? _mm256_extractf128_ps(xb, 1) : _mm256_castps256_ps128(xb);
+      const __m128 a4 = half ? _mm256_extractf128_ps(x0, 1) : _mm256_castps256_ps128(x0);
+      const __m128 c4 = half ? _mm256_extractf128_ps(x1, 1) : _mm256_castps256_ps128(x1);
+      const __m256d bd = _mm256_cvtps_pd(b4), ad = _mm256_cvtps_pd(a4), cd = _mm256_cvtps_pd(c4);
+      const __m256d lhs = _mm256_mul_pd(bd, bd);
+      const __m256d rhs = _mm256_mul_pd(cos2, _mm256_add_pd(_mm256_mul_pd(ad, ad), _mm256_mul_pd(cd, cd)));
+      yes |= static_cast<unsigned>(_mm256_movemask_pd(_mm256_cmp_pd(lhs, _mm256_mul_pd(rhs, above), _CMP_GT_OQ)))
+             << (4 * half);
+      no |= static_cast<unsigned>(_mm256_movemask_pd(_mm256_cmp_pd(lhs, _mm256_mul_pd(rhs, below), _CMP_LT_OQ)))
+            << (4 * half);
+    }
+    const unsigned pass = static_cast<unsigned>(_mm256_movemask_ps(ok));
+    const __m256i lane = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    const __m256i take =
+        _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(static_cast<int>(pass & yes)), lane), lane);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + i), _mm256_blendv_epi8(_mm256_set1_epi32(-1), best, take));
+    // Too close to call with the margin: the scalar test, hypotf included.
+    for (unsigned close = pass & ~yes & ~no & 0xFFu; close; close &= close - 1) {
+      const int l = __builtin_ctz(close);
+      alignas(32) float a[8], c[8], b[8];
+      alignas(32) int labels[8];
+      _mm256_store_ps(a, x0), _mm256_store_ps(c, x1), _mm256_store_ps(b, xb);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(labels), best);
+      out[i + l] = k.hue_within(a[l], c[l], b[l]) ? labels[l] : -1;
+    }
+  }
+}
+#endif
+
 class DotTracker {
  public:
   // projection: 3 x (2 + N) float32, row-major (dots.py's _hue_projection).
   DotTracker(std::vector<float> projection, int num_dots, TrackerParams params)
-      : P_(std::move(projection)), n_(num_dots), p_(params) {}
+      : P_(std::move(projection)), n_(num_dots), p_(params) {
+    const double c = static_cast<double>(p_.cos_tolerance);
+    classifier_ = Classifier{P_.data(), n_, p_.min_value, p_.min_saturation, p_.cos_tolerance, c * c};
+  }
+  DotTracker(const DotTracker& other) : DotTracker(other.P_, other.n_, other.p_) {}
+  DotTracker& operator=(const DotTracker&) = delete;
 
   int num_dots() const { return n_; }
+  const TrackerParams& params() const { return p_; }
+
+  // dots.py's tracking_windows for one dot valid at the previous frame, centroid (u, v) and
+  // area in px: (r0, r1, c0, c1), half-open, clipped to the image.  False (no window) for a
+  // non-finite centroid or window size (the caller's Python then decides).
+  bool window(double u, double v, double area, long H, long W, long out[4]) const {
+    const double half = std::ceil(p_.window_radius_factor * std::sqrt(area / 3.141592653589793) + p_.window_margin);
+    if (!(std::isfinite(half) && std::isfinite(u) && std::isfinite(v))) return false;
+    auto clip = [](double x, long hi) { return static_cast<long>(std::min(std::max(x, 0.0), static_cast<double>(hi))); };
+    out[0] = clip(std::floor(v - half), H);
+    out[1] = clip(std::ceil(v + half) + 1.0, H);
+    out[2] = clip(std::floor(u - half), W);
+    out[3] = clip(std::ceil(u + half) + 1.0, W);
+    return true;
+  }
 
   // Colour labels of image rows [r0, r1) x columns [c0, c1) into out (row-major), as
   // dots.py's _classify: -1 or the index of the nearest dot hue.
-  void classify(const ImageView& im, long r0, long r1, long c0, long c1, std::int8_t* out) const {
-    const int m = 2 + n_;
-    const float* P0 = P_.data();
-    const float* P1 = P0 + m;
-    const float* P2 = P1 + m;
-    float X[2 + 128];
-    for (long r = r0; r < r1; ++r) {
-      const std::uint8_t* px = im.at(r, c0);
-      for (long c = c0; c < c1; ++c, px += im.C, ++out) {
-        const int R = px[0], G = px[1], B = px[2];
-        const int mx = std::max(std::max(R, G), B);
-        const int chroma = mx - std::min(std::min(R, G), B);
-        *out = -1;
-        if (chroma < p_.prefilter) continue;
-        const float fr = static_cast<float>(R), fg = static_cast<float>(G), fb = static_cast<float>(B);
-        for (int j = 0; j < m; ++j) X[j] = std::fma(fb, P2[j], std::fma(fg, P1[j], fr * P0[j]));
-        int best = 0;
-        for (int j = 1; j < n_; ++j)
-          if (X[2 + j] > X[2 + best]) best = j;
-        const float mxs = static_cast<float>(mx);
-        if (mxs >= p_.min_value && static_cast<float>(chroma) >= p_.min_saturation * mxs &&
-            X[2 + best] >= p_.cos_tolerance * std::hypot(X[0], X[1]))
-          *out = static_cast<std::int8_t>(best);
-      }
-    }
+  void classify(const ImageView& im, long r0, long r1, long c0, long c1, std::int8_t* out) {
+    const long w = c1 - c0;
+    if (w <= 0 || r1 <= r0) return;
+    std::memset(out, 0xFF, static_cast<size_t>((r1 - r0) * w));
+    classify_region(im, r0, r1, c0, c1);
+    for (long r = r0; r < r1; ++r, out += w)
+      for (long i = row_begin_[r - r0]; i < row_begin_[r - r0 + 1]; ++i)
+        out[cand_col_[i] - c0] = static_cast<std::int8_t>(cand_label_[i]);
   }
 
   // Dot k in its tracking window [r0, r1) x [c0, c1) (clipped to the image, non-empty),
@@ -170,184 +416,178 @@ class DotTracker {
     const long H = im.H, W = im.W;
     if (r0 >= r1 || c0 >= c1) return res;
     const int pad = p_.pad();
-    // Labels of the window grown by the measurement's padding (what the Python path classifies).
+    // Labels of the window grown by the measurement's padding (what the Python path classifies),
+    // and the runs of colour k inside the window (row-major).
     const long lr0 = std::max(r0 - pad, 0L), lr1 = std::min(r1 + pad, H);
     const long lc0 = std::max(c0 - pad, 0L), lc1 = std::min(c1 + pad, W);
     const long lw = lc1 - lc0;
     labels_.resize(static_cast<size_t>((lr1 - lr0) * lw));
-    classify(im, lr0, lr1, lc0, lc1, labels_.data());
-    auto label = [&](long r, long c) { return labels_[(r - lr0) * lw + (c - lc0)]; };
-
-    // 8-connected components of colour k in the window; exactly one may pass the area test.
-    const long wh = r1 - r0, ww = c1 - c0;
-    seen_.assign(static_cast<size_t>(wh * ww), 0);
-    long candidates = 0;
-    std::vector<long>& blob = blob_;
-    blob.clear();
-    for (long r = r0; r < r1; ++r) {
-      for (long c = c0; c < c1; ++c) {
-        const long idx = (r - r0) * ww + (c - c0);
-        if (seen_[idx] || label(r, c) != k) continue;
-        // Flood fill from (r, c).
-        comp_.clear();
-        stack_.clear();
-        stack_.push_back(idx);
-        seen_[idx] = 1;
-        while (!stack_.empty()) {
-          const long q = stack_.back();
-          stack_.pop_back();
-          comp_.push_back(q);
-          const long qr = q / ww, qc = q % ww;
-          for (long dr = -1; dr <= 1; ++dr) {
-            const long nr = qr + dr;
-            if (nr < 0 || nr >= wh) continue;
-            for (long dc = -1; dc <= 1; ++dc) {
-              const long nc = qc + dc;
-              if (nc < 0 || nc >= ww) continue;
-              const long ni = nr * ww + nc;
-              if (!seen_[ni] && label(r0 + nr, c0 + nc) == k) {
-                seen_[ni] = 1;
-                stack_.push_back(ni);
-              }
-            }
-          }
+    std::memset(labels_.data(), 0xFF, labels_.size());
+    runs_.clear();
+    classify_region(im, lr0, lr1, lc0, lc1);
+    for (long r = lr0; r < lr1; ++r) {
+      std::int8_t* row = &labels_[static_cast<size_t>((r - lr0) * lw)];
+      const bool in_window = r >= r0 && r < r1;
+      Run run{r, -2, -2};
+      for (long i = row_begin_[r - lr0]; i < row_begin_[r - lr0 + 1]; ++i) {
+        const int lab = cand_label_[i];
+        if (lab < 0) continue;
+        const long c = cand_col_[i];
+        row[c - lc0] = static_cast<std::int8_t>(lab);
+        if (lab != k || !in_window || c < c0 || c >= c1) continue;
+        if (c != run.c1) {
+          if (run.c0 >= 0) runs_.push_back(run);
+          run.c0 = c;
         }
-        const double count = static_cast<double>(comp_.size());
-        if (count >= p_.min_area && count <= p_.max_area) {
-          if (++candidates > 1) return res;  // ambiguous
-          blob.swap(comp_);
-        }
+        run.c1 = c + 1;
       }
+      if (run.c0 >= 0) runs_.push_back(run);
     }
-    if (candidates != 1) return res;  // lost, or only too small / too large blobs
-    long br0 = wh, br1 = -1, bc0 = ww, bc1 = -1;
-    for (long q : blob) {
-      const long qr = q / ww, qc = q % ww;
-      br0 = std::min(br0, qr), br1 = std::max(br1, qr), bc0 = std::min(bc0, qc), bc1 = std::max(bc1, qc);
-    }
-    br0 += r0, br1 += r0 + 1, bc0 += c0, bc1 += c0 + 1;
+
+    // 8-connected components of colour k in the window (union-find on the runs); exactly one
+    // may pass the area test.
+    const long blob_root = single_candidate();
+    if (blob_root < 0) return res;  // lost, ambiguous, or only too small / too large blobs
+    long br0 = std::numeric_limits<long>::max(), br1 = -1, bc0 = std::numeric_limits<long>::max(), bc1 = -1;
+    blob_.clear();
+    for (size_t i = 0; i < runs_.size(); ++i)
+      if (root_[i] == blob_root) {
+        const Run& q = runs_[i];
+        blob_.push_back(q);
+        br0 = std::min(br0, q.r), br1 = std::max(br1, q.r + 1), bc0 = std::min(bc0, q.c0), bc1 = std::max(bc1, q.c1);
+      }
     const long m = p_.border_margin;
     if (br0 < m || bc0 < m || br1 > H - m || bc1 > W - m) return res;  // at the image border
     if ((br0 == r0 && r0 > 0) || (bc0 == c0 && c0 > 0) || (br1 == r1 && r1 < H) || (bc1 == c1 && c1 < W))
       return res;  // at the window's edge
 
-    // The blob in its padded crop.
+    // The blob's padded crop, h x w, held in rows of ws (a multiple of 8) entries whose extra
+    // ones are outside everything (label -1, distance far, weight 0).
     const long pr0 = std::max(br0 - pad, 0L), pr1 = std::min(br1 + pad, H);
     const long pc0 = std::max(bc0 - pad, 0L), pc1 = std::min(bc1 + pad, W);
-    const long h = pr1 - pr0, w = pc1 - pc0, hw = h * w;
-    inside_.assign(static_cast<size_t>(hw), 0);
-    for (long q : blob) inside_[(r0 + q / ww - pr0) * w + (c0 + q % ww - pc0)] = 1;
-    // Chessboard distance to the blob (two-pass chamfer with unit weights: exact).
-    const int far = 1 << 29;
-    dist_.resize(static_cast<size_t>(hw));
-    for (long i = 0; i < hw; ++i) dist_[i] = inside_[i] ? 0 : far;
+    const long h = pr1 - pr0, w = pc1 - pc0, ws = round_up8(w), hws = h * ws;
+    const size_t n_pad = static_cast<size_t>(hws);
+    inside_.resize(n_pad);
+    std::memset(inside_.data(), 0, n_pad);
+    crop_labels_.resize(n_pad);
+    std::memset(crop_labels_.data(), 0xFF, n_pad);
     for (long r = 0; r < h; ++r)
-      for (long c = 0; c < w; ++c) {
-        int& d = dist_[r * w + c];
-        if (r > 0) {
-          if (c > 0) d = std::min(d, dist_[(r - 1) * w + c - 1] + 1);
-          d = std::min(d, dist_[(r - 1) * w + c] + 1);
-          if (c + 1 < w) d = std::min(d, dist_[(r - 1) * w + c + 1] + 1);
-        }
-        if (c > 0) d = std::min(d, dist_[r * w + c - 1] + 1);
-      }
-    for (long r = h - 1; r >= 0; --r)
-      for (long c = w - 1; c >= 0; --c) {
-        int& d = dist_[r * w + c];
-        if (r + 1 < h) {
-          if (c + 1 < w) d = std::min(d, dist_[(r + 1) * w + c + 1] + 1);
-          d = std::min(d, dist_[(r + 1) * w + c] + 1);
-          if (c > 0) d = std::min(d, dist_[(r + 1) * w + c - 1] + 1);
-        }
-        if (c + 1 < w) d = std::min(d, dist_[r * w + c + 1] + 1);
-      }
-    // Merge test: 3 or more pixels of other colours within merge_distance.
-    if (p_.merge_distance > 0) {
-      long near = 0;
-      for (long r = 0; r < h; ++r)
-        for (long c = 0; c < w; ++c) {
-          const int lab = label(pr0 + r, pc0 + c);
-          if (dist_[r * w + c] <= p_.merge_distance && lab >= 0 && lab != k) ++near;
-        }
-      if (near >= 3) return res;
+      std::memcpy(&crop_labels_[static_cast<size_t>(r * ws)],
+                  &labels_[static_cast<size_t>((pr0 + r - lr0) * lw + (pc0 - lc0))], static_cast<size_t>(w));
+    crop_pixels(im, pr0, pc0, h, w, ws);
+    long count = 0;
+    for (const Run& q : blob_) {
+      std::memset(&inside_[static_cast<size_t>((q.r - pr0) * ws + (q.c0 - pc0))], 1, static_cast<size_t>(q.c1 - q.c0));
+      count += q.c1 - q.c0;
     }
-    // Support (blob + edge band) and ring (the 2 pixels beyond), less foreign pixels.
+    chessboard_distance(pr0, pc0, h, w, ws);
+    // The merge test's count (3 or more pixels of other colours within merge_distance), the
+    // support (blob + edge band) and the ring (the 2 pixels beyond, as histograms of R, G, B),
+    // less foreign pixels (other colours, other blobs of this one), and the blob's colour sums.
     const int eb = p_.edge_band;
-    support_.assign(static_cast<size_t>(hw), 0);
-    for (int ch = 0; ch < 3; ++ch) ring_[ch].clear();
-    long sum[3] = {0, 0, 0}, count = 0;
-    pixels_.resize(static_cast<size_t>(3 * hw));
-    for (long r = 0; r < h; ++r)
-      for (long c = 0; c < w; ++c) {
-        const long i = r * w + c;
-        const std::uint8_t* px = im.at(pr0 + r, pc0 + c);
-        for (int ch = 0; ch < 3; ++ch) pixels_[3 * i + ch] = static_cast<float>(px[ch]);
-        const bool foreign = label(pr0 + r, pc0 + c) >= 0 && !inside_[i];
-        if (foreign) continue;
-        const int d = dist_[i];
-        if (d <= eb) support_[i] = 1;
-        else if (d <= eb + 2)
-          for (int ch = 0; ch < 3; ++ch) ring_[ch].push_back(px[ch]);
-        if (inside_[i]) {
-          ++count;
-          for (int ch = 0; ch < 3; ++ch) sum[ch] += px[ch];
-        }
+    support_.resize(n_pad);
+    std::memset(ring_hist_, 0, sizeof ring_hist_);
+    long ring_size = 0;
+    const v8i byte = splat(0xFF);
+    v8i near = {}, sums[3] = {};
+    for (long i = 0; i < hws; i += 8) {
+      const size_t at = static_cast<size_t>(i);
+      const v8i d = load8<v8i>(&dist_[at]);
+      const v8i lab = load_s8(&crop_labels_[at]);
+      const v8i labelled = lab >= 0, blob = load_u8(&inside_[at]) != 0;
+      const v8i kept = ~(labelled & ~blob);
+      near += (d <= p_.merge_distance) & labelled & (lab != k);
+      store8(&support_[at], (d <= eb) & kept);
+      const v8i px = load8<v8i>(&pixels_[at]);
+      for (unsigned ring = lane_bits((d > eb) & (d <= eb + 2) & kept); ring; ring &= ring - 1) {
+        const std::uint32_t q = static_cast<std::uint32_t>(pixels_[at + static_cast<size_t>(__builtin_ctz(ring))]);
+        ++ring_hist_[0][q & 0xFF], ++ring_hist_[1][(q >> 8) & 0xFF], ++ring_hist_[2][(q >> 16) & 0xFF];
+        ++ring_size;
       }
-    weights_.assign(static_cast<size_t>(hw), 0.0f);
+      sums[0] += blob & px & byte;
+      sums[1] += blob & (px >> 8) & byte;
+      sums[2] += blob & (px >> 16) & byte;
+    }
+    if (p_.merge_distance > 0) {
+      long hits = 0;
+      for (int l = 0; l < 8; ++l) hits -= near[l];
+      if (hits >= 3) return res;
+    }
+    long sum[3] = {0, 0, 0};
+    for (int ch = 0; ch < 3; ++ch)
+      for (int l = 0; l < 8; ++l) sum[ch] += sums[ch][l];
+    weights_pad_.resize(n_pad);
+    std::memset(weights_pad_.data(), 0, n_pad * sizeof(float));
     bool coverage = false;
-    const size_t ring_size = ring_[0].size();
     if (ring_size) {
       float D[3], B[3];
-      const size_t half = ring_size / 2;
+      const long half = ring_size / 2;
       for (int ch = 0; ch < 3; ++ch) {
         // comp_flat @ pixels / comp_flat.sum(): integer sums, exact in float32 (< 2^24).
         D[ch] = static_cast<float>(sum[ch]) / static_cast<float>(count);
-        std::nth_element(ring_[ch].begin(), ring_[ch].begin() + half, ring_[ch].end());
-        B[ch] = static_cast<float>(ring_[ch][half]);
+        // np.partition(ring, half)[half]: the value with more than `half` ring values at or below it.
+        int value = 0;
+        for (long below = ring_hist_[ch][0]; below <= half; below += ring_hist_[ch][++value]) {
+        }
+        B[ch] = static_cast<float>(value);
       }
       const double dd = sdot(3, D, D), db = sdot(3, D, B), bb = sdot(3, B, B);
       const double det = dd * bb - db * db;
       if (det > 1e-6 * std::pow(dd + bb, 2.0)) {
         const float fbb = static_cast<float>(bb), fdb = static_cast<float>(db), fdd = static_cast<float>(dd);
         const float fdet = static_cast<float>(det);
-        float M[3][2];
+        v8f M[3][2];
         for (int ch = 0; ch < 3; ++ch) {
           const float a0 = fbb * D[ch], a1 = fdb * B[ch];
-          M[ch][0] = (a0 - a1) / fdet;
           const float b0 = fdd * B[ch], b1 = fdb * D[ch];
-          M[ch][1] = (b0 - b1) / fdet;
+          M[ch][0] = splat((a0 - a1) / fdet);
+          M[ch][1] = splat((b0 - b1) / fdet);
         }
-        const float floor_ab = static_cast<float>(1e-6);
-        for (long i = 0; i < hw; ++i) {
-          if (!support_[i]) continue;
-          const float* px = &pixels_[3 * i];
-          const float s0 = std::fma(px[2], M[2][0], std::fma(px[1], M[1][0], px[0] * M[0][0]));
-          const float s1 = std::fma(px[2], M[2][1], std::fma(px[1], M[1][1], px[0] * M[0][1]));
-          const float alpha = s0 / std::max(s0 + s1, floor_ab);
-          weights_[i] = std::isnan(alpha) ? alpha : std::min(std::max(alpha, 0.0f), 1.0f);
+        const v8f floor_ab = splat(static_cast<float>(1e-6)), zero = splat(0.0f), one = splat(1.0f);
+        for (long i = 0; i < hws; i += 8) {
+          const v8i px = load8<v8i>(&pixels_[static_cast<size_t>(i)]);
+          const v8f r = __builtin_convertvector(px & byte, v8f);
+          const v8f g = __builtin_convertvector((px >> 8) & byte, v8f);
+          const v8f b = __builtin_convertvector((px >> 16) & byte, v8f);
+          const v8f s0 = fma8(b, M[2][0], fma8(g, M[1][0], r * M[0][0]));
+          const v8f s1 = fma8(b, M[2][1], fma8(g, M[1][1], r * M[0][1]));
+          const v8f t = s0 + s1;
+          const v8f alpha = s0 / (t < floor_ab ? floor_ab : t);
+          const v8f low = alpha < zero ? zero : alpha;       // std::max(alpha, 0)
+          const v8f clipped = one < low ? one : low;          // std::min(., 1)
+          const v8f weight = alpha != alpha ? alpha : clipped;  // NaN stays NaN
+          store8(&weights_pad_[static_cast<size_t>(i)], load8<v8i>(&support_[static_cast<size_t>(i)]) != 0 ? weight : zero);
         }
         coverage = true;
       }
     }
     if (!coverage)
-      for (long i = 0; i < hw; ++i) weights_[i] = inside_[i] ? 1.0f : 0.0f;
-    const double area = static_cast<double>(numpy_sum(weights_.data(), hw));
+      for (long i = 0; i < hws; ++i) weights_pad_[i] = inside_[i] ? 1.0f : 0.0f;
+    weights_.resize(static_cast<size_t>(h * w));
+    for (long r = 0; r < h; ++r)
+      std::memcpy(&weights_[static_cast<size_t>(r * w)], &weights_pad_[static_cast<size_t>(r * ws)],
+                  static_cast<size_t>(w) * sizeof(float));
+    const double area = static_cast<double>(numpy_sum(weights_.data(), h * w));
     if (!(area != 0.0)) return res;  // Python raises ZeroDivisionError: let it
     // weights.sum(axis=0): rows added in order (numpy's pairwise sum for a single column).
-    cols_.assign(static_cast<size_t>(w), 0.0f);
+    sums_.resize(static_cast<size_t>(ws));
+    float* col_sums = sums_.data();
     if (w == 1) {
-      cols_[0] = numpy_sum(weights_.data(), h, 1);
+      col_sums[0] = numpy_sum(weights_.data(), h, 1);
     } else {
-      for (long c = 0; c < w; ++c) cols_[c] = weights_[c];
+      std::memcpy(col_sums, weights_pad_.data(), static_cast<size_t>(ws) * sizeof(float));
       for (long r = 1; r < h; ++r)
-        for (long c = 0; c < w; ++c) cols_[c] = cols_[c] + weights_[r * w + c];
+        for (long c = 0; c < ws; c += 8)
+          store8(col_sums + c, load8<v8f>(col_sums + c) + load8<v8f>(&weights_pad_[static_cast<size_t>(r * ws + c)]));
     }
-    rows_.resize(static_cast<size_t>(h));
-    for (long r = 0; r < h; ++r) rows_[r] = numpy_sum(&weights_[r * w], w);
-    ramp_.resize(static_cast<size_t>(std::max(h, w)));
-    for (size_t i = 0; i < ramp_.size(); ++i) ramp_[i] = static_cast<float>(i);
-    const double u = static_cast<double>(sdot(w, cols_.data(), ramp_.data())) / area;
-    const double v = static_cast<double>(sdot(h, rows_.data(), ramp_.data())) / area;
+    row_sums_.resize(static_cast<size_t>(h));
+    for (long r = 0; r < h; ++r) row_sums_[r] = numpy_sum(&weights_[static_cast<size_t>(r * w)], w);
+    if (ramp_.size() < static_cast<size_t>(std::max(h, w))) {
+      ramp_.resize(static_cast<size_t>(std::max(h, w)));
+      for (size_t i = 0; i < ramp_.size(); ++i) ramp_[i] = static_cast<float>(i);
+    }
+    const double u = static_cast<double>(sdot(w, col_sums, ramp_.data())) / area;
+    const double v = static_cast<double>(sdot(h, row_sums_.data(), ramp_.data())) / area;
     if (std::isfinite(prev_area) && prev_area > 0) {
       const double ratio = area / prev_area;
       if (!(1.0 / p_.max_area_change <= ratio && ratio <= p_.max_area_change)) return res;  // area jump
@@ -360,16 +600,203 @@ class DotTracker {
   }
 
  private:
+  struct Run {
+    long r, c0, c1;  // row r, columns [c0, c1)
+  };
+
+  // Classifies the pixels of rows [r0, r1) x columns [c0, c1) that pass the integer chroma
+  // prefilter (a necessary condition for a label; the others are -1): for row r, candidates
+  // i in [row_begin_[r - r0], row_begin_[r - r0 + 1]), in column order, of column cand_col_[i]
+  // and label cand_label_[i].  The prefilter first streams over all the rows (the image's
+  // cache misses then overlap), then the candidates are classified 8 at a time.
+  void classify_region(const ImageView& im, long r0, long r1, long c0, long c1) {
+    const long w = c1 - c0, rows = r1 - r0;
+    const size_t need = static_cast<size_t>(rows * w + 8);
+    if (cand_col_.size() < need) cand_col_.resize(need), cand_off_.resize(need), cand_label_.resize(need);
+    row_begin_.resize(static_cast<size_t>(rows + 1));
+    int* cols = cand_col_.data();
+    const int pre = p_.prefilter;
+    long n = 0;
+#ifdef DRAKE_VS_DOTS_FMA_TARGET
+    const long rs = im.row_stride;
+    const bool offsets_fit = (rows + 1) * std::abs(rs) + 4 * im.W < (1L << 31);
+    if (im.four_byte_pixels() && offsets_fit) {
+      // An RGB view 4 bytes a pixel would read its last pixel's 4th byte, past the pixel data:
+      // that column is tested byte by byte, and classified apart.
+      const bool last_apart = im.C < 4 && c1 == im.W;
+      const long vector_end = last_apart ? c1 - 1 : c1;
+      int* offsets = cand_off_.data();
+      for (long r = r0; r < r1; ++r) {
+        row_begin_[r - r0] = n;
+        const long start = n;
+        if (vector_end > c0) n = prefilter_avx2(im.at(r, c0), c0, vector_end, pre, cols + n) - cols;
+        const long row_offset = (r - r0) * rs;
+        for (long i = start; i < n; ++i) offsets[i] = static_cast<int>(row_offset + 4 * cols[i]);
+        if (last_apart) {
+          const std::uint8_t* q = im.at(r, c1 - 1);
+          if (std::max(std::max(q[0], q[1]), q[2]) - std::min(std::min(q[0], q[1]), q[2]) >= pre) {
+            cols[n] = static_cast<int>(c1 - 1);
+            offsets[n++] = 0;  // a valid pixel, reclassified below
+          }
+        }
+      }
+      row_begin_[rows] = n;
+      if (n) {
+        for (long i = n; i < round_up8(n); ++i) offsets[i] = offsets[n - 1];
+        classify_avx2(classifier_, im.at(r0, 0), offsets, n, cand_label_.data());
+      }
+      if (last_apart)
+        for (long r = r0; r < r1; ++r) {
+          const long i = row_begin_[r - r0 + 1] - 1;
+          if (i >= row_begin_[r - r0] && cols[i] == c1 - 1) {
+            const std::uint8_t* q = im.at(r, c1 - 1);
+            cand_label_[i] = classifier_.pixel(q[0], q[1], q[2]);
+          }
+        }
+      return;
+    }
+#endif
+    const long ps = im.pixel_stride, cs = im.channel_stride;
+    for (long r = r0; r < r1; ++r) {
+      row_begin_[r - r0] = n;
+      const std::uint8_t* px = im.at(r, c0);
+      for (long c = c0; c < c1; ++c, px += ps) {
+        const int R = px[0], G = px[cs], B = px[2 * cs];
+        if (std::max(std::max(R, G), B) - std::min(std::min(R, G), B) >= pre) {
+          cols[n] = static_cast<int>(c);
+          cand_label_[n++] = classifier_.pixel(R, G, B);
+        }
+      }
+    }
+    row_begin_[rows] = n;
+  }
+
+  // pixels_ (h rows of ws): the crop's pixels from (pr0, pc0), R | G << 8 | B << 16, 0 past
+  // its width.
+  void crop_pixels(const ImageView& im, long pr0, long pc0, long h, long w, long ws) {
+    pixels_.resize(static_cast<size_t>(h * ws));
+    int* out = pixels_.data();
+#ifdef DRAKE_VS_DOTS_FMA_TARGET
+    // Masked loads of 8 pixels stop at the crop's width (an RGB view 4 bytes a pixel: not up to
+    // the image's last column, whose 4th byte is past the pixel data).
+    if (im.four_byte_pixels() && (im.C >= 4 || pc0 + w < im.W)) {
+      const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+      const __m256i rgb = _mm256_set1_epi32(0xFFFFFF);
+      for (long r = 0; r < h; ++r) {
+        const int* row = reinterpret_cast<const int*>(im.at(pr0 + r, pc0));
+        for (long c = 0; c < ws; c += 8, out += 8) {
+          const __m256i mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<int>(w - c)), lane);
+          _mm256_storeu_si256(reinterpret_cast<__m256i*>(out),
+                              _mm256_and_si256(_mm256_maskload_epi32(row + c, mask), rgb));
+        }
+      }
+      return;
+    }
+#endif
+    const long cs = im.channel_stride, ps = im.pixel_stride;
+    for (long r = 0; r < h; ++r, out += ws) {
+      const std::uint8_t* px = im.at(pr0 + r, pc0);
+      for (long c = 0; c < w; ++c, px += ps) out[c] = px[0] | px[cs] << 8 | px[2 * cs] << 16;
+      for (long c = w; c < ws; ++c) out[c] = 0;
+    }
+  }
+
+  // The one component of runs_ whose pixel count is in [min_area, max_area] (its root in
+  // root_), or -1 when there are none or several.
+  long single_candidate() {
+    const size_t n = runs_.size();
+    root_.resize(n);
+    auto find = [&](long i) {
+      while (root_[i] != i) i = root_[i] = root_[root_[i]];
+      return i;
+    };
+    size_t prev_begin = 0, prev_end = 0, row_begin = 0;
+    long row = -2;
+    size_t p = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const Run& q = runs_[i];
+      if (q.r != row) {
+        if (q.r == row + 1) prev_begin = row_begin, prev_end = i;
+        else prev_begin = prev_end = i;
+        row_begin = i, row = q.r, p = prev_begin;
+      }
+      root_[i] = static_cast<long>(i);
+      // Runs of the row above that end before this one starts touch no later run either.
+      while (p < prev_end && runs_[p].c1 < q.c0) ++p;
+      for (size_t j = p; j < prev_end && runs_[j].c0 <= q.c1; ++j) {
+        const long a = find(static_cast<long>(i)), b = find(static_cast<long>(j));
+        if (a != b) root_[std::max(a, b)] = std::min(a, b);
+      }
+    }
+    counts_.assign(n, 0);
+    for (size_t i = 0; i < n; ++i) {
+      root_[i] = find(static_cast<long>(i));
+      counts_[root_[i]] += runs_[i].c1 - runs_[i].c0;
+    }
+    long found = -1;
+    for (size_t i = 0; i < n; ++i) {
+      if (root_[i] != static_cast<long>(i)) continue;
+      const double size = static_cast<double>(counts_[i]);
+      if (size >= p_.min_area && size <= p_.max_area) {
+        if (found >= 0) return -1;  // ambiguous
+        found = static_cast<long>(i);
+      }
+    }
+    return found;
+  }
+
+  // dist_ (h rows of ws): the chessboard distance of each crop pixel to the blob (blob_),
+  // exact up to the largest distance the measurement asks about, larger beyond it.  Separable:
+  // the distance along the row to the blob's runs, then the smallest max(|dr|, that) over the
+  // rows within that distance.
+  void chessboard_distance(long pr0, long pc0, long h, long w, long ws) {
+    const int reach = std::max(p_.merge_distance, p_.edge_band + 2);
+    const int far = reach + 1;
+    const size_t n = static_cast<size_t>(h * ws);
+    row_dist_.resize(n);
+    for (size_t i = 0; i < n; i += 8) store8(&row_dist_[i], splat(far));
+    for (const Run& q : blob_) {
+      int* d = &row_dist_[static_cast<size_t>((q.r - pr0) * ws)];
+      const long a = q.c0 - pc0, b = q.c1 - pc0;
+      for (long c = std::max(0L, a - reach); c < a; ++c) d[c] = std::min(d[c], static_cast<int>(a - c));
+      for (long c = a; c < b; ++c) d[c] = 0;
+      for (long c = b; c < std::min(w, b + reach); ++c) d[c] = std::min(d[c], static_cast<int>(c - b + 1));
+    }
+    dist_.resize(n);
+    std::memcpy(dist_.data(), row_dist_.data(), n * sizeof(int));
+    for (int dr = 1; dr <= reach && dr < h; ++dr) {
+      const v8i step = splat(dr);
+      for (long r = 0; r + dr < h; ++r) {
+        // Rows r and r + dr see each other at distance max(dr, their row distance).
+        int* up = &dist_[static_cast<size_t>(r * ws)];
+        int* down = &dist_[static_cast<size_t>((r + dr) * ws)];
+        const int* from_up = &row_dist_[static_cast<size_t>(r * ws)];
+        const int* from_down = &row_dist_[static_cast<size_t>((r + dr) * ws)];
+        for (long c = 0; c < ws; c += 8) {
+          const v8i a = load8<v8i>(from_down + c), b = load8<v8i>(from_up + c);
+          const v8i ma = a > step ? a : step, mb = b > step ? b : step;
+          const v8i du = load8<v8i>(up + c), dd = load8<v8i>(down + c);
+          store8(up + c, ma < du ? ma : du);
+          store8(down + c, mb < dd ? mb : dd);
+        }
+      }
+    }
+  }
+
   std::vector<float> P_;
   int n_;
   TrackerParams p_;
+  Classifier classifier_;
   // Scratch, reused between calls.
-  std::vector<std::int8_t> labels_;
-  std::vector<std::uint8_t> seen_, inside_, support_;
-  std::vector<long> blob_, comp_, stack_;
-  std::vector<int> dist_;
-  std::vector<std::uint8_t> ring_[3];
-  std::vector<float> pixels_, weights_, cols_, rows_, ramp_;
+  std::vector<std::int8_t> labels_, crop_labels_;
+  std::vector<int> cand_col_, cand_off_, cand_label_, support_;
+  std::vector<long> row_begin_;
+  std::vector<Run> runs_, blob_;
+  std::vector<long> root_, counts_;
+  std::vector<std::uint8_t> inside_;
+  std::vector<int> pixels_, row_dist_, dist_;
+  long ring_hist_[3][256];
+  std::vector<float> weights_pad_, weights_, sums_, row_sums_, ramp_;
 };
 
 }  // namespace dots
@@ -382,10 +809,10 @@ class DotTracker {
 namespace drake_vs_kernels {
 namespace dots {
 
-// Whether this CPU runs the tracker's code (FMA on x86-64; always elsewhere).
+// Whether this CPU runs the tracker's code (AVX2 and FMA on x86-64; always elsewhere).
 inline bool tracker_supported() {
 #ifdef DRAKE_VS_DOTS_FMA_TARGET
-  return __builtin_cpu_supports("fma");
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 #else
   return true;
 #endif

@@ -436,7 +436,7 @@ PYBIND11_MODULE(_native, m) {
   m.doc() = "Compiled per-sample numerics of drake_vs (see drake_vs.kernels).";
   // Bumped with every change of the bindings' API; drake_vs.kernels.API_VERSION must match it (an
   // extension built from other sources is then not used).
-  m.attr("API_VERSION") = 5;
+  m.attr("API_VERSION") = 6;
   bind_dots(m);
   bind_servo_laws(m);
   py::class_<PointProjector>(m, "PointProjector")
