@@ -416,33 +416,18 @@ class DotTracker {
     const long H = im.H, W = im.W;
     if (r0 >= r1 || c0 >= c1) return res;
     const int pad = p_.pad();
-    // Labels of the window grown by the measurement's padding (what the Python path classifies),
-    // and the runs of colour k inside the window (row-major).
-    const long lr0 = std::max(r0 - pad, 0L), lr1 = std::min(r1 + pad, H);
-    const long lc0 = std::max(c0 - pad, 0L), lc1 = std::min(c1 + pad, W);
-    const long lw = lc1 - lc0;
-    labels_.resize(static_cast<size_t>((lr1 - lr0) * lw));
-    std::memset(labels_.data(), 0xFF, labels_.size());
-    runs_.clear();
-    classify_region(im, lr0, lr1, lc0, lc1);
-    for (long r = lr0; r < lr1; ++r) {
-      std::int8_t* row = &labels_[static_cast<size_t>((r - lr0) * lw)];
-      const bool in_window = r >= r0 && r < r1;
-      Run run{r, -2, -2};
-      for (long i = row_begin_[r - lr0]; i < row_begin_[r - lr0 + 1]; ++i) {
-        const int lab = cand_label_[i];
-        if (lab < 0) continue;
-        const long c = cand_col_[i];
-        row[c - lc0] = static_cast<std::int8_t>(lab);
-        if (lab != k || !in_window || c < c0 || c >= c1) continue;
-        if (c != run.c1) {
-          if (run.c0 >= 0) runs_.push_back(run);
-          run.c0 = c;
-        }
-        run.c1 = c + 1;
-      }
-      if (run.c0 >= 0) runs_.push_back(run);
+    // The labels of the window, and the runs of colour k in it (row-major).  The Python path
+    // labels the window grown by the measurement's padding: the padding is labelled below
+    // where the blob's crop reaches into it.
+    classify_region(im, r0, r1, c0, c1);
+    const long wstride = (c1 - c0 + 31) & ~31L;  // window label rows, padded with -1
+    window_labels_.resize(static_cast<size_t>((r1 - r0) * wstride));
+    std::memset(window_labels_.data(), 0xFF, window_labels_.size());
+    for (long r = r0, i = 0; r < r1; ++r) {
+      std::int8_t* row = &window_labels_[static_cast<size_t>((r - r0) * wstride - c0)];
+      for (const long end = row_begin_[r - r0 + 1]; i < end; ++i) row[cand_col_[i]] = static_cast<std::int8_t>(cand_label_[i]);
     }
+    find_runs(k, r0, r1, c0, c1, wstride);
 
     // 8-connected components of colour k in the window (union-find on the runs); exactly one
     // may pass the area test.
@@ -471,9 +456,16 @@ class DotTracker {
     std::memset(inside_.data(), 0, n_pad);
     crop_labels_.resize(n_pad);
     std::memset(crop_labels_.data(), 0xFF, n_pad);
-    for (long r = 0; r < h; ++r)
-      std::memcpy(&crop_labels_[static_cast<size_t>(r * ws)],
-                  &labels_[static_cast<size_t>((pr0 + r - lr0) * lw + (pc0 - lc0))], static_cast<size_t>(w));
+    // The crop's labels: the window's, then those of the parts of the crop outside the window.
+    const long mr0 = std::max(pr0, r0), mr1 = std::min(pr1, r1);
+    const long mc0 = std::max(pc0, c0), mc1 = std::min(pc1, c1);
+    for (long r = mr0; r < mr1; ++r)
+      std::memcpy(&crop_labels_[static_cast<size_t>((r - pr0) * ws + (mc0 - pc0))],
+                  &window_labels_[static_cast<size_t>((r - r0) * wstride + (mc0 - c0))], static_cast<size_t>(mc1 - mc0));
+    crop_labels(im, pr0, pc0, ws, pr0, r0, pc0, pc1);
+    crop_labels(im, pr0, pc0, ws, r1, pr1, pc0, pc1);
+    crop_labels(im, pr0, pc0, ws, mr0, mr1, pc0, c0);
+    crop_labels(im, pr0, pc0, ws, mr0, mr1, c1, pc1);
     crop_pixels(im, pr0, pc0, h, w, ws);
     long count = 0;
     for (const Run& q : blob_) {
@@ -525,9 +517,11 @@ class DotTracker {
       for (int ch = 0; ch < 3; ++ch) {
         // comp_flat @ pixels / comp_flat.sum(): integer sums, exact in float32 (< 2^24).
         D[ch] = static_cast<float>(sum[ch]) / static_cast<float>(count);
-        // np.partition(ring, half)[half]: the value with more than `half` ring values at or below it.
-        int value = 0;
-        for (long below = ring_hist_[ch][0]; below <= half; below += ring_hist_[ch][++value]) {
+        // np.partition(ring, half)[half]: the smallest value with more than `half` ring values
+        // at or below it, i.e. the largest with at least ring_size - half at or above it (the
+        // plate is light: from the top is the shorter walk).
+        int value = 255;
+        for (long above = ring_hist_[ch][255]; above < ring_size - half; above += ring_hist_[ch][--value]) {
         }
         B[ch] = static_cast<float>(value);
       }
@@ -630,8 +624,9 @@ class DotTracker {
         row_begin_[r - r0] = n;
         const long start = n;
         if (vector_end > c0) n = prefilter_avx2(im.at(r, c0), c0, vector_end, pre, cols + n) - cols;
-        const long row_offset = (r - r0) * rs;
-        for (long i = start; i < n; ++i) offsets[i] = static_cast<int>(row_offset + 4 * cols[i]);
+        const v8i row_offset = splat(static_cast<int>((r - r0) * rs));
+        for (long i = start; i < n; i += 8)  // up to 7 entries past n, rewritten later
+          store8(offsets + i, row_offset + (load8<v8i>(cols + i) << 2));
         if (last_apart) {
           const std::uint8_t* q = im.at(r, c1 - 1);
           if (std::max(std::max(q[0], q[1]), q[2]) - std::min(std::min(q[0], q[1]), q[2]) >= pre) {
@@ -669,6 +664,47 @@ class DotTracker {
       }
     }
     row_begin_[rows] = n;
+  }
+
+  // crop_labels_ (rows of ws from image row pr0, column pc0) of rows [a, b) x columns [ca, cb),
+  // a region outside the window, classified here.
+  void crop_labels(const ImageView& im, long pr0, long pc0, long ws, long a, long b, long ca, long cb) {
+    if (a >= b || ca >= cb) return;
+    classify_region(im, a, b, ca, cb);
+    for (long r = a, i = 0; r < b; ++r) {
+      std::int8_t* out = &crop_labels_[static_cast<size_t>((r - pr0) * ws - pc0)];
+      for (const long end = row_begin_[r - a + 1]; i < end; ++i) out[cand_col_[i]] = static_cast<std::int8_t>(cand_label_[i]);
+    }
+  }
+
+  // runs_: the runs of label k in window_labels_ (rows [r0, r1) of wstride, a multiple of 32,
+  // from column c0; -1 past the window's width), row-major.
+  void find_runs(int k, long r0, long r1, long c0, long c1, long wstride) {
+    runs_.clear();
+    for (long r = r0; r < r1; ++r) {
+      const std::int8_t* row = &window_labels_[static_cast<size_t>((r - r0) * wstride)];
+      std::uint32_t before = 0;  // whether the column before the chunk is k
+      long start = 0;
+      for (long c = 0; c < wstride; c += 32) {
+        std::uint32_t m = 0;
+#ifdef DRAKE_VS_DOTS_FMA_TARGET
+        m = static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi8(
+            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + c)), _mm256_set1_epi8(static_cast<char>(k)))));
+#else
+        for (int l = 0; l < 32; ++l) m |= static_cast<std::uint32_t>(row[c + l] == k) << l;
+#endif
+        const std::uint32_t shifted = (m << 1) | before;  // bit l: column l - 1 is k
+        // A run starts where k follows not-k, and ends (exclusive) where not-k follows k.
+        const std::uint32_t starts = m & ~shifted, ends = ~m & shifted;
+        for (std::uint32_t events = starts | ends; events; events &= events - 1) {
+          const long at = c + __builtin_ctz(events);
+          if (starts & (events & -events)) start = at;
+          else runs_.push_back(Run{r, c0 + start, c0 + at});
+        }
+        before = m >> 31;
+      }
+      if (before) runs_.push_back(Run{r, c0 + start, c0 + wstride});
+    }
   }
 
   // pixels_ (h rows of ws): the crop's pixels from (pr0, pc0), R | G << 8 | B << 16, 0 past
@@ -788,14 +824,14 @@ class DotTracker {
   TrackerParams p_;
   Classifier classifier_;
   // Scratch, reused between calls.
-  std::vector<std::int8_t> labels_, crop_labels_;
+  std::vector<std::int8_t> window_labels_, crop_labels_;
   std::vector<int> cand_col_, cand_off_, cand_label_, support_;
   std::vector<long> row_begin_;
   std::vector<Run> runs_, blob_;
   std::vector<long> root_, counts_;
   std::vector<std::uint8_t> inside_;
   std::vector<int> pixels_, row_dist_, dist_;
-  long ring_hist_[3][256];
+  int ring_hist_[3][256];
   std::vector<float> weights_pad_, weights_, sums_, row_sums_, ramp_;
 };
 
