@@ -472,17 +472,15 @@ class DotDetector:
             DotImageError: the image is empty, all black, uniform or not uint8 RGB(A).
             ValueError: ``previous`` is for a different number of dots.
         """
+        compiled = None
+        if previous is not None and self._tracker is not None:
+            compiled = self._track_compiled(image, previous)
+            if compiled is not None and compiled[2].all():  # nothing else is left to decide
+                return self._tracked(*compiled)
         image = check_image(image)
         n, params = self.num_dots, self.params
         if previous is not None and previous.num_dots != n:
             raise ValueError(f"previous detections are for {previous.num_dots} dots, the detector has {n} colours")
-        compiled = None
-        if previous is not None and self._tracker is not None and previous.valid.all():
-            # The compiled tracker in the windows of tracking_windows (computed there, the same
-            # numbers); when it tracks every dot, nothing else is left to decide.
-            compiled = self._tracker.track_previous(image, previous.centroids, previous.areas)
-            if compiled[2].all():
-                return self._tracked(*compiled)
         H, W = image.shape[:2]
         if previous is None:
             windows = np.full((n, 4), -1, dtype=np.int64)
@@ -519,6 +517,20 @@ class DotDetector:
             a.flags.writeable = False
         return DotDetections(centroids=centroids, areas=areas, valid=valid, reasons=tuple(reasons),
                              searched_full_image=full)
+
+    def _track_compiled(self, image, previous):
+        """The compiled tracker's ``(centroids, areas, tracked)`` in the windows of
+        :func:`tracking_windows` (it computes them, the same numbers), or None when this frame
+        is not one it tracks: every dot valid at the previous frame, and an image that
+        :func:`check_image` passes as it is (the checks here are its own, the uniform-image one
+        in the tracker: an image whose middle row is uniform is left to check_image)."""
+        if not (type(image) is np.ndarray and image.ndim == 3 and image.dtype == np.uint8
+                and image.shape[2] in (3, 4) and image.shape[0] and image.shape[1]):
+            return None
+        valid = previous.valid
+        if len(valid) != self.num_dots or not valid.all():
+            return None
+        return self._tracker.track_previous(image, previous.centroids, previous.areas)
 
     def _tracked(self, centroids, areas, tracked):
         """The detections of a frame in which the compiled tracker found every dot valid."""
@@ -560,9 +572,9 @@ def _compiled_tracker(projection, params: DotDetectorParams):
     from drake_vs import kernels
 
     module = kernels.active()
-    if module is None or not module.dot_tracker_supported():
-        return None
     p = params
+    if module is None or not module.dot_tracker_supported() or max(p.merge_distance, p.edge_band + 2) > 254:
+        return None  # (distances to a blob are bytes there)
     return module.DotTracker(projection, float(p.min_saturation), float(p.min_value), p.cos_hue_tolerance,
                              p.chroma_prefilter, float(p.min_area),
                              float(p.max_area), int(p.edge_band), int(p.border_margin), int(p.merge_distance),

@@ -147,6 +147,8 @@ struct TrackerParams {
   double max_area_change = 2.0;
   double window_radius_factor = 3.0, window_margin = 8.0;
   int pad() const { return edge_band + std::max(merge_distance, 2) + 1; }
+  // The largest distance to the blob the measurement asks about (at most 254: see DotTracker).
+  int reach() const { return std::max(merge_distance, edge_band + 2); }
 };
 
 // An (H, W, C) uint8 image, C >= 3, at any strides (bytes, possibly negative).
@@ -168,6 +170,17 @@ struct DotResult {
   bool tracked = false;  // false: not tracked here (the Python reference decides)
   double u = 0.0, v = 0.0, area = 0.0;
 };
+
+// Whether the RGB of every pixel of row r equals that of pixel (0, 0).
+inline bool row_is_uniform(const ImageView& im, long r) {
+  const std::uint8_t* first = im.at(0, 0);
+  const std::uint8_t* px = im.at(r, 0);
+  const long cs = im.channel_stride;
+  const int R = first[0], G = first[cs], B = first[2 * cs];
+  bool same = true;
+  for (long c = 0; c < im.W; ++c, px += im.pixel_stride) same &= (px[0] == R) & (px[cs] == G) & (px[2 * cs] == B);
+  return same;
+}
 
 // 8-lane vectors (GCC vector extensions: AVX on x86-64, pairs of NEON registers elsewhere).
 // Every lane computes what the scalar code would, in the same order.
@@ -262,39 +275,57 @@ struct Classifier {
 };
 
 #ifdef DRAKE_VS_DOTS_FMA_TARGET
+// For each 8-bit mask, the indices of its set bits, in order (AVX2 left-packing).
+struct LeftPack {
+  alignas(32) int index[256][8];
+  constexpr LeftPack() : index() {
+    for (int m = 0; m < 256; ++m)
+      for (int l = 0, k = 0; l < 8; ++l)
+        if (m >> l & 1) index[m][k++] = l;
+  }
+};
+inline constexpr LeftPack left_pack{};
+
+// One bit per pixel of 8 4-byte pixels: whether the chroma (max - min of the first three
+// bytes) is >= the threshold (pre in every byte).
+inline unsigned chroma_at_least(__m256i v, __m256i threshold) {
+  const __m256i g = _mm256_srli_epi32(v, 8), b = _mm256_srli_epi32(v, 16);
+  const __m256i mx = _mm256_max_epu8(_mm256_max_epu8(v, g), b);
+  const __m256i chroma = _mm256_sub_epi8(mx, _mm256_min_epu8(_mm256_min_epu8(v, g), b));
+  // Byte 0 of each pixel holds its chroma; chroma >= pre (unsigned) <=> max(chroma, pre) == chroma.
+  const __m256i ok = _mm256_cmpeq_epi8(_mm256_max_epu8(chroma, threshold), chroma);
+  return static_cast<unsigned>(_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_slli_epi32(ok, 24))));
+}
+
+// Appends to cols the columns c + l of the set bits l of mask (8 entries written).
+inline int* append_columns(int* cols, long c, unsigned mask) {
+  const __m256i lanes = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(c)), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  const __m256i order = _mm256_load_si256(reinterpret_cast<const __m256i*>(left_pack.index[mask]));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(cols), _mm256_permutevar8x32_epi32(lanes, order));
+  return cols + __builtin_popcount(mask);
+}
+
 // The columns c in [c0, c1) of a row of 4-byte pixels px whose chroma (max - min of the first
-// three bytes) is >= pre, appended to cols; returns the new end.
-inline int* prefilter_avx2(const std::uint8_t* px, long c0, long c1, int pre,
-                                                               int* cols) {
+// three bytes) is >= pre, appended to cols (which must have room for 8 more); returns the new
+// end.
+inline int* prefilter_avx2(const std::uint8_t* px, long c0, long c1, int pre, int* cols) {
   const __m256i threshold = _mm256_set1_epi8(static_cast<char>(pre));
   long c = c0;
-  for (; c + 8 <= c1; c += 8, px += 32) {
-    const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(px));
-    const __m256i g = _mm256_srli_epi32(v, 8), b = _mm256_srli_epi32(v, 16);
-    const __m256i mx = _mm256_max_epu8(_mm256_max_epu8(v, g), b);
-    const __m256i chroma = _mm256_sub_epi8(mx, _mm256_min_epu8(_mm256_min_epu8(v, g), b));
-    // Byte 0 of each pixel holds its chroma; chroma >= pre (unsigned) <=> max(chroma, pre) == chroma.
-    unsigned mask = static_cast<unsigned>(
-        _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_max_epu8(chroma, threshold), chroma))) & 0x11111111u;
-    while (mask) {
-      *cols++ = static_cast<int>(c + (__builtin_ctz(mask) >> 2));
-      mask &= mask - 1;
-    }
+  for (; c + 16 <= c1; c += 16, px += 64) {
+    const unsigned lo = chroma_at_least(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(px)), threshold);
+    const unsigned hi = chroma_at_least(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(px + 32)), threshold);
+    if (lo | hi) cols = append_columns(append_columns(cols, c, lo), c + 8, hi);
+  }
+  if (c + 8 <= c1) {
+    const unsigned m = chroma_at_least(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(px)), threshold);
+    if (m) cols = append_columns(cols, c, m);
+    c += 8, px += 32;
   }
   if (c < c1 && c1 - c0 >= 8) {  // the last 8 pixels again, those already seen masked off
     const long start = c1 - 8;
-    const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(px - 4 * (c - start)));
-    const __m256i g = _mm256_srli_epi32(v, 8), b = _mm256_srli_epi32(v, 16);
-    const __m256i mx = _mm256_max_epu8(_mm256_max_epu8(v, g), b);
-    const __m256i chroma = _mm256_sub_epi8(mx, _mm256_min_epu8(_mm256_min_epu8(v, g), b));
-    unsigned mask = static_cast<unsigned>(
-        _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_max_epu8(chroma, threshold), chroma))) & 0x11111111u;
-    mask &= ~((1u << (4 * (c - start))) - 1u);
-    while (mask) {
-      *cols++ = static_cast<int>(start + (__builtin_ctz(mask) >> 2));
-      mask &= mask - 1;
-    }
-    return cols;
+    unsigned m = chroma_at_least(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(px - 4 * (c - start))), threshold);
+    m &= ~((1u << (c - start)) - 1u);
+    return m ? append_columns(cols, start, m) : cols;
   }
   for (; c < c1; ++c, px += 4) {
     const int R = px[0], G = px[1], B = px[2];
@@ -372,6 +403,9 @@ inline void classify_avx2(const Classifier& k, const std::uint8_t* base, const i
 class DotTracker {
  public:
   // projection: 3 x (2 + N) float32, row-major (dots.py's _hue_projection).
+  // Distances to the blob are held in bytes: params.reach() <= max_reach.
+  static constexpr int max_reach = 254;
+
   DotTracker(std::vector<float> projection, int num_dots, TrackerParams params)
       : P_(std::move(projection)), n_(num_dots), p_(params) {
     const double c = static_cast<double>(p_.cos_tolerance);
@@ -410,8 +444,12 @@ class DotTracker {
   }
 
   // Dot k in its tracking window [r0, r1) x [c0, c1) (clipped to the image, non-empty),
-  // prev_area its area at the previous frame (NaN or <= 0: no area-jump test).
-  DotResult track(const ImageView& im, int k, long r0, long r1, long c0, long c1, double prev_area) {
+  // prev_area its area at the previous frame (NaN or <= 0: no area-jump test).  next_window,
+  // if given, is the (r0, r1, c0, c1) of the next dot the caller tracks: its pixels are
+  // fetched into the cache while this dot is measured (a frame just rendered or copied is
+  // mostly not in the cache; this saves about a sixth of such a frame).
+  DotResult track(const ImageView& im, int k, long r0, long r1, long c0, long c1, double prev_area,
+                  const long* next_window = nullptr) {
     DotResult res;
     const long H = im.H, W = im.W;
     if (r0 >= r1 || c0 >= c1) return res;
@@ -420,6 +458,7 @@ class DotTracker {
     // labels the window grown by the measurement's padding: the padding is labelled below
     // where the blob's crop reaches into it.
     classify_region(im, r0, r1, c0, c1);
+    if (next_window) prefetch(im, next_window);
     const long wstride = (c1 - c0 + 31) & ~31L;  // window label rows, padded with -1
     window_labels_.resize(static_cast<size_t>((r1 - r0) * wstride));
     std::memset(window_labels_.data(), 0xFF, window_labels_.size());
@@ -484,7 +523,7 @@ class DotTracker {
     v8i near = {}, sums[3] = {};
     for (long i = 0; i < hws; i += 8) {
       const size_t at = static_cast<size_t>(i);
-      const v8i d = load8<v8i>(&dist_[at]);
+      const v8i d = load_u8(&dist_[at]);
       const v8i lab = load_s8(&crop_labels_[at]);
       const v8i labelled = lab >= 0, blob = load_u8(&inside_[at]) != 0;
       const v8i kept = ~(labelled & ~blob);
@@ -598,6 +637,20 @@ class DotTracker {
     long r, c0, c1;  // row r, columns [c0, c1)
   };
 
+  // Fetches the pixels of window (r0, r1, c0, c1) (clipped to the image) into the L2 cache.
+  // (Inline: a call to a function doing nothing but prefetch would be deleted as without effect.)
+  __attribute__((always_inline)) static void prefetch(const ImageView& im, const long* window) {
+    const long r0 = std::max(window[0], 0L), r1 = std::min(window[1], im.H);
+    const long c0 = std::max(window[2], 0L), c1 = std::min(window[3], im.W);
+    if (c0 >= c1) return;
+    for (long r = r0; r < r1; ++r) {
+      const char* a = reinterpret_cast<const char*>(im.at(r, c0));
+      const char* b = reinterpret_cast<const char*>(im.at(r, c1 - 1));
+      if (b < a) std::swap(a, b);  // negative strides
+      for (const char* q = a; q < b + 64; q += 64) __builtin_prefetch(q, 0, 2);
+    }
+  }
+
   // Classifies the pixels of rows [r0, r1) x columns [c0, c1) that pass the integer chroma
   // prefilter (a necessary condition for a label; the others are -1): for row r, candidates
   // i in [row_begin_[r - r0], row_begin_[r - r0 + 1]), in column order, of column cand_col_[i]
@@ -605,7 +658,7 @@ class DotTracker {
   // cache misses then overlap), then the candidates are classified 8 at a time.
   void classify_region(const ImageView& im, long r0, long r1, long c0, long c1) {
     const long w = c1 - c0, rows = r1 - r0;
-    const size_t need = static_cast<size_t>(rows * w + 8);
+    const size_t need = static_cast<size_t>(rows * w + 16);
     if (cand_col_.size() < need) cand_col_.resize(need), cand_off_.resize(need), cand_label_.resize(need);
     row_begin_.resize(static_cast<size_t>(rows + 1));
     int* cols = cand_col_.data();
@@ -786,38 +839,41 @@ class DotTracker {
   // the distance along the row to the blob's runs, then the smallest max(|dr|, that) over the
   // rows within that distance.
   void chessboard_distance(long pr0, long pc0, long h, long w, long ws) {
-    const int reach = std::max(p_.merge_distance, p_.edge_band + 2);
-    const int far = reach + 1;
-    const size_t n = static_cast<size_t>(h * ws);
-    row_dist_.resize(n);
-    for (size_t i = 0; i < n; i += 8) store8(&row_dist_[i], splat(far));
+    typedef std::uint8_t v32u8 __attribute__((vector_size(32)));
+    const int reach = p_.reach();
+    const std::uint8_t far = static_cast<std::uint8_t>(reach + 1);
+    // 32 bytes of slack past the rows, far: the flat loops below run in steps of 32.
+    const size_t n = static_cast<size_t>(h * ws), slack = 32;
+    row_dist_.resize(n + slack);
+    std::memset(row_dist_.data(), far, n + slack);
     for (const Run& q : blob_) {
-      int* d = &row_dist_[static_cast<size_t>((q.r - pr0) * ws)];
+      std::uint8_t* d = &row_dist_[static_cast<size_t>((q.r - pr0) * ws)];
       const long a = q.c0 - pc0, b = q.c1 - pc0;
-      for (long c = std::max(0L, a - reach); c < a; ++c) d[c] = std::min(d[c], static_cast<int>(a - c));
+      for (long c = std::max(0L, a - reach); c < a; ++c) d[c] = std::min(d[c], static_cast<std::uint8_t>(a - c));
       for (long c = a; c < b; ++c) d[c] = 0;
-      for (long c = b; c < std::min(w, b + reach); ++c) d[c] = std::min(d[c], static_cast<int>(c - b + 1));
+      for (long c = b; c < std::min(w, b + reach); ++c) d[c] = std::min(d[c], static_cast<std::uint8_t>(c - b + 1));
     }
-    dist_.resize(n);
-    std::memcpy(dist_.data(), row_dist_.data(), n * sizeof(int));
+    dist_.resize(n + slack);
+    std::memcpy(dist_.data(), row_dist_.data(), n + slack);
+    // Rows r and r + dr see each other at distance max(dr, their row distance); as flat arrays,
+    // row r + dr is dr * ws further.  Past the last row the row distances are far: no change.
     for (int dr = 1; dr <= reach && dr < h; ++dr) {
-      const v8i step = splat(dr);
-      for (long r = 0; r + dr < h; ++r) {
-        // Rows r and r + dr see each other at distance max(dr, their row distance).
-        int* up = &dist_[static_cast<size_t>(r * ws)];
-        int* down = &dist_[static_cast<size_t>((r + dr) * ws)];
-        const int* from_up = &row_dist_[static_cast<size_t>(r * ws)];
-        const int* from_down = &row_dist_[static_cast<size_t>((r + dr) * ws)];
-        for (long c = 0; c < ws; c += 8) {
-          const v8i a = load8<v8i>(from_down + c), b = load8<v8i>(from_up + c);
-          const v8i ma = a > step ? a : step, mb = b > step ? b : step;
-          const v8i du = load8<v8i>(up + c), dd = load8<v8i>(down + c);
-          store8(up + c, ma < du ? ma : du);
-          store8(down + c, mb < dd ? mb : dd);
-        }
+      v32u8 step;
+      std::memset(&step, dr, sizeof step);
+      const long shift = dr * ws, len = (h - dr) * ws;
+      std::uint8_t* d = dist_.data();
+      const std::uint8_t* from = row_dist_.data();
+      for (long i = 0; i < len; i += 32) {
+        const v32u8 below = load8<v32u8>(from + i + shift), above = load8<v32u8>(from + i);
+        const v32u8 to_up = below > step ? below : step, to_down = above > step ? above : step;
+        const v32u8 up = load8<v32u8>(d + i);
+        store8(d + i, to_up < up ? to_up : up);
+        const v32u8 down = load8<v32u8>(d + i + shift);
+        store8(d + i + shift, to_down < down ? to_down : down);
       }
     }
   }
+
 
   std::vector<float> P_;
   int n_;
@@ -830,7 +886,8 @@ class DotTracker {
   std::vector<Run> runs_, blob_;
   std::vector<long> root_, counts_;
   std::vector<std::uint8_t> inside_;
-  std::vector<int> pixels_, row_dist_, dist_;
+  std::vector<int> pixels_;
+  std::vector<std::uint8_t> row_dist_, dist_;
   int ring_hist_[3][256];
   std::vector<float> weights_pad_, weights_, sums_, row_sums_, ramp_;
 };

@@ -51,15 +51,21 @@ class PyDotTracker {
     return run(n, [&](py::ssize_t k) {
       const long r0 = std::max<long>(Wd(k, 0), 0), r1 = std::min<long>(Wd(k, 1), im.H);
       const long c0 = std::max<long>(Wd(k, 2), 0), c1 = std::min<long>(Wd(k, 3), im.W);
-      return tracker_.track(im, static_cast<int>(k), r0, r1, c0, c1, prev[k]);
+      long next[4];
+      if (k + 1 < n)
+        for (int j = 0; j < 4; ++j) next[j] = static_cast<long>(Wd(k + 1, j));
+      return tracker_.track(im, static_cast<int>(k), r0, r1, c0, c1, prev[k], k + 1 < n ? next : nullptr);
     });
   }
 
   // track() in the windows dots.py's tracking_windows gives dots valid at the previous frame
-  // with these centroids (N, 2) and areas (N,) (a dot whose window is not finite: not tracked).
-  py::tuple track_previous(const py::array& image, const Doubles& previous_centroids,
-                           const Doubles& previous_areas) {
+  // with these centroids (N, 2) and areas (N,) (a dot whose window is not finite: not tracked);
+  // None, tracking nothing, when the image's middle row is uniform (its pixels' RGB all equal
+  // to the first pixel's: dots.py's check_image decides whether the image is).
+  py::object track_previous(const py::array& image, const Doubles& previous_centroids,
+                            const Doubles& previous_areas) {
     const kd::ImageView im = image_view(image);
+    if (im.H == 0 || im.W == 0 || kd::row_is_uniform(im, im.H / 2)) return py::none();
     const py::ssize_t n = tracker_.num_dots();
     if (previous_centroids.ndim() != 2 || previous_centroids.shape(0) != n || previous_centroids.shape(1) != 2)
       throw py::value_error("DotTracker.track_previous: previous_centroids must be an N x 2 array (u, v)");
@@ -67,10 +73,13 @@ class PyDotTracker {
       throw py::value_error("DotTracker.track_previous: previous_areas must hold N values");
     const double* uv = previous_centroids.data();
     const double* prev = previous_areas.data();
+    std::vector<long> w(static_cast<size_t>(4 * n));
+    std::vector<char> ok(static_cast<size_t>(n));
+    for (py::ssize_t k = 0; k < n; ++k) ok[k] = tracker_.window(uv[2 * k], uv[2 * k + 1], prev[k], im.H, im.W, &w[4 * k]);
     return run(n, [&](py::ssize_t k) {
-      long w[4];
-      if (!tracker_.window(uv[2 * k], uv[2 * k + 1], prev[k], im.H, im.W, w)) return kd::DotResult{};
-      return tracker_.track(im, static_cast<int>(k), w[0], w[1], w[2], w[3], prev[k]);
+      if (!ok[k]) return kd::DotResult{};
+      const long* next = k + 1 < n && ok[k + 1] ? &w[4 * (k + 1)] : nullptr;
+      return tracker_.track(im, static_cast<int>(k), w[4 * k], w[4 * k + 1], w[4 * k + 2], w[4 * k + 3], prev[k], next);
     });
   }
 
@@ -139,6 +148,8 @@ class PyDotTracker {
     p.max_area_change = max_area_change;
     p.window_radius_factor = window_radius_factor;
     p.window_margin = window_margin;
+    if (p.reach() > kd::DotTracker::max_reach)
+      throw py::value_error("DotTracker: merge_distance and edge_band + 2 must be at most 254");
     const int n = static_cast<int>(projection.shape(1)) - 2;
     return kd::DotTracker(std::vector<float>(projection.data(), projection.data() + projection.size()), n, p);
   }
