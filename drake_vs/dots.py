@@ -527,10 +527,12 @@ class DotDetector:
         if not (type(image) is np.ndarray and image.ndim == 3 and image.dtype == np.uint8
                 and image.shape[2] in (3, 4) and image.shape[0] and image.shape[1]):
             return None
-        valid = previous.valid
-        if len(valid) != self.num_dots or not valid.all():
+        valid, centroids, areas = previous.valid, previous.centroids, previous.areas
+        # (float64 as detect makes them: tracking_windows computes in their precision.)
+        if (len(valid) != self.num_dots or not valid.all() or centroids.dtype != np.float64
+                or areas.dtype != np.float64):
             return None
-        return self._tracker.track_previous(image, previous.centroids, previous.areas)
+        return self._tracker.track_previous(image, centroids, areas)
 
     def _tracked(self, centroids, areas, tracked):
         """The detections of a frame in which the compiled tracker found every dot valid."""
