@@ -68,14 +68,15 @@ image again (re-acquisition).  The colour classification is computed only inside
 when no dot needs the whole image.
 
 When every dot is tracked in a window and the compiled kernels are active (see
-:mod:`drake_vs.kernels`), the per-frame work runs compiled (``DotTracker``,
-``drake_vs/kernels/src/dots.hpp``): the same classification, blob search and coverage-weighted
-centroid in the same float32 arithmetic, so the centroids and areas are this module's to the
-last bit (tests/test_dots_kernel.py).  A dot it does not find valid (lost, ambiguous, at the
-border or the window edge, merged, area jump) is handed to this module's code, which decides
-and words the reason; full-image searches always run here.  The float32 order it copies is that
-of NumPy's OpenBLAS kernels on x86-64 with AVX-512, so each detector first probes it on two
-synthetic frames and keeps this module's path if the bits differ (another CPU or BLAS build).
+:mod:`drake_vs.kernels`; on x86-64 the CPU needs AVX2 and FMA), the per-frame work runs compiled
+(``DotTracker``, ``drake_vs/kernels/src/dots.hpp``): the same windows, classification, blob search
+and coverage-weighted centroid in the same float32 arithmetic, so the centroids and areas are
+this module's to the last bit (tests/test_dots_kernel.py).  A dot it does not find valid (lost,
+ambiguous, at the border or the window edge, merged, area jump) is handed to this module's
+code, which decides and words the reason; full-image searches always run here.  The float32
+order it copies is that of NumPy's OpenBLAS kernels on x86-64 with AVX-512, so each detector
+first probes it on two synthetic frames and keeps this module's path if the bits differ
+(another CPU or BLAS build).
 
 Images that cannot contain dots raise :class:`DotImageError` (a ``ValueError``): zero-size,
 all black, uniform.

@@ -74,7 +74,14 @@ The extension's API (``drake_vs.kernels._native``, see :func:`active`):
     ``.error_into(..., out)`` the law's error (2N + 2, lost points' rows 0).
 ``relative_pose_vector(pose_WC, pose_WO) -> pose_CO``, ``relative_pose_vector_into(pose_WC, pose_WO, out)``
     RelativePose's X_CO = X_WC^-1 X_WO (unit quaternion, qw >= 0).
-``DotTracker(...)``, ``dot_tracker_supported()``: the windowed dot tracking of drake_vs.dots (src/dots.hpp).
+``DotTracker(projection, min_saturation, min_value, cos_tolerance, prefilter, min_area, max_area, edge_band, border_margin, merge_distance, max_area_change, window_radius_factor, window_margin)``, ``dot_tracker_supported()``
+    the windowed dot tracking of drake_vs.dots (src/dots.hpp; made by dots._compiled_tracker,
+    which says when there is none): ``.track_previous(image, previous_centroids, previous_areas)
+    -> (centroids (N, 2), areas (N,), tracked (N,))`` in the windows of dots.tracking_windows
+    (``.windows(previous_centroids, previous_areas, H, W)``), or None when the image's middle
+    row is uniform (check_image decides); ``.track(image, windows, previous_areas)`` in given
+    windows; ``.classify(image)`` the colour labels.  Images are uint8 (H, W, 3 or 4) at any
+    strides (read in place); a dot not tracked (NaN) is left to the Python reference.
 ``interaction_matrix(s, Z) -> (2N, 6)``, ``pseudo_inverse_apply(L, e, damped, damping, jacobi=False) -> (x, condition)``,
 ``saturate_twist(twist, max_linear_speed, max_angular_speed)`` (a bound <= 0: none),
 ``relative_rotation_and_position(pose_WA, pose_WB) -> (R_AB, p_AB)``.

@@ -18,10 +18,13 @@
 // Python reference for that dot, which then also writes the reason.  Full-frame searches
 // (first frame, re-acquisition) stay in Python.
 //
-// Where the time goes (5 dots of radius 12 at 640 x 480: ~10,000 window pixels per dot, ~500 of
-// them dot-coloured): the integer chroma prefilter runs on whole rows (8 RGBA pixels per AVX2
-// step), the float classification only on the few pixels that pass it, the blob search on runs
-// of colour k collected while classifying, and the measurement on the blob's padded crop only.
+// Where the time goes (5 dots of radius 12 at 640 x 480: ~8,500 window pixels per dot, ~500 of
+// them dot-coloured): the integer chroma prefilter streams over the window's rows first (16
+// 4-byte pixels per AVX2 step; the image's cache misses overlap), the float classification runs
+// only on the pixels that pass it (8 at a time, gathered), the blob search on runs of colour k,
+// the measurement on the blob's padded crop only (in 8- or 32-lane vectors), and the next
+// dot's window is fetched into the cache meanwhile.  Each lane computes what the scalar
+// expression would: vectorizing changes no rounding.
 //
 // Compile with -ffp-contract=off: the float expressions here must round as written.
 #pragma once
@@ -187,14 +190,15 @@ inline bool row_is_uniform(const ImageView& im, long r) {
 typedef float v8f __attribute__((vector_size(32)));
 typedef int v8i __attribute__((vector_size(32)));
 
+// A vector V from (to) memory at p, unaligned.
 template <class V, class T>
-inline V load8(const T* p) {
+inline V load_vector(const T* p) {
   V v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
 template <class V, class T>
-inline void store8(T* p, V v) {
+inline void store_vector(T* p, V v) {
   std::memcpy(p, &v, sizeof v);
 }
 // 8 bytes widened to 8 ints (unsigned, signed); the lanes of a comparison's result as bits.
@@ -463,10 +467,10 @@ class DotTracker {
     window_labels_.resize(static_cast<size_t>((r1 - r0) * wstride));
     std::memset(window_labels_.data(), 0xFF, window_labels_.size());
     for (long r = r0, i = 0; r < r1; ++r) {
-      std::int8_t* row = &window_labels_[static_cast<size_t>((r - r0) * wstride - c0)];
-      for (const long end = row_begin_[r - r0 + 1]; i < end; ++i) row[cand_col_[i]] = static_cast<std::int8_t>(cand_label_[i]);
+      std::int8_t* row = window_labels_.data() + (r - r0) * wstride;
+      for (const long end = row_begin_[r - r0 + 1]; i < end; ++i) row[cand_col_[i] - c0] = static_cast<std::int8_t>(cand_label_[i]);
     }
-    find_runs(k, r0, r1, c0, c1, wstride);
+    find_runs(k, r0, r1, c0, wstride);
 
     // 8-connected components of colour k in the window (union-find on the runs); exactly one
     // may pass the area test.
@@ -528,8 +532,8 @@ class DotTracker {
       const v8i labelled = lab >= 0, blob = load_u8(&inside_[at]) != 0;
       const v8i kept = ~(labelled & ~blob);
       near += (d <= p_.merge_distance) & labelled & (lab != k);
-      store8(&support_[at], (d <= eb) & kept);
-      const v8i px = load8<v8i>(&pixels_[at]);
+      store_vector(&support_[at], (d <= eb) & kept);
+      const v8i px = load_vector<v8i>(&pixels_[at]);
       for (unsigned ring = lane_bits((d > eb) & (d <= eb + 2) & kept); ring; ring &= ring - 1) {
         const std::uint32_t q = static_cast<std::uint32_t>(pixels_[at + static_cast<size_t>(__builtin_ctz(ring))]);
         ++ring_hist_[0][q & 0xFF], ++ring_hist_[1][(q >> 8) & 0xFF], ++ring_hist_[2][(q >> 16) & 0xFF];
@@ -578,7 +582,7 @@ class DotTracker {
         }
         const v8f floor_ab = splat(static_cast<float>(1e-6)), zero = splat(0.0f), one = splat(1.0f);
         for (long i = 0; i < hws; i += 8) {
-          const v8i px = load8<v8i>(&pixels_[static_cast<size_t>(i)]);
+          const v8i px = load_vector<v8i>(&pixels_[static_cast<size_t>(i)]);
           const v8f r = __builtin_convertvector(px & byte, v8f);
           const v8f g = __builtin_convertvector((px >> 8) & byte, v8f);
           const v8f b = __builtin_convertvector((px >> 16) & byte, v8f);
@@ -589,7 +593,7 @@ class DotTracker {
           const v8f low = alpha < zero ? zero : alpha;       // std::max(alpha, 0)
           const v8f clipped = one < low ? one : low;          // std::min(., 1)
           const v8f weight = alpha != alpha ? alpha : clipped;  // NaN stays NaN
-          store8(&weights_pad_[static_cast<size_t>(i)], load8<v8i>(&support_[static_cast<size_t>(i)]) != 0 ? weight : zero);
+          store_vector(&weights_pad_[static_cast<size_t>(i)], load_vector<v8i>(&support_[static_cast<size_t>(i)]) != 0 ? weight : zero);
         }
         coverage = true;
       }
@@ -611,7 +615,7 @@ class DotTracker {
       std::memcpy(col_sums, weights_pad_.data(), static_cast<size_t>(ws) * sizeof(float));
       for (long r = 1; r < h; ++r)
         for (long c = 0; c < ws; c += 8)
-          store8(col_sums + c, load8<v8f>(col_sums + c) + load8<v8f>(&weights_pad_[static_cast<size_t>(r * ws + c)]));
+          store_vector(col_sums + c, load_vector<v8f>(col_sums + c) + load_vector<v8f>(&weights_pad_[static_cast<size_t>(r * ws + c)]));
     }
     row_sums_.resize(static_cast<size_t>(h));
     for (long r = 0; r < h; ++r) row_sums_[r] = numpy_sum(&weights_[static_cast<size_t>(r * w)], w);
@@ -679,7 +683,7 @@ class DotTracker {
         if (vector_end > c0) n = prefilter_avx2(im.at(r, c0), c0, vector_end, pre, cols + n) - cols;
         const v8i row_offset = splat(static_cast<int>((r - r0) * rs));
         for (long i = start; i < n; i += 8)  // up to 7 entries past n, rewritten later
-          store8(offsets + i, row_offset + (load8<v8i>(cols + i) << 2));
+          store_vector(offsets + i, row_offset + (load_vector<v8i>(cols + i) << 2));
         if (last_apart) {
           const std::uint8_t* q = im.at(r, c1 - 1);
           if (std::max(std::max(q[0], q[1]), q[2]) - std::min(std::min(q[0], q[1]), q[2]) >= pre) {
@@ -725,14 +729,14 @@ class DotTracker {
     if (a >= b || ca >= cb) return;
     classify_region(im, a, b, ca, cb);
     for (long r = a, i = 0; r < b; ++r) {
-      std::int8_t* out = &crop_labels_[static_cast<size_t>((r - pr0) * ws - pc0)];
-      for (const long end = row_begin_[r - a + 1]; i < end; ++i) out[cand_col_[i]] = static_cast<std::int8_t>(cand_label_[i]);
+      std::int8_t* out = crop_labels_.data() + (r - pr0) * ws;
+      for (const long end = row_begin_[r - a + 1]; i < end; ++i) out[cand_col_[i] - pc0] = static_cast<std::int8_t>(cand_label_[i]);
     }
   }
 
   // runs_: the runs of label k in window_labels_ (rows [r0, r1) of wstride, a multiple of 32,
   // from column c0; -1 past the window's width), row-major.
-  void find_runs(int k, long r0, long r1, long c0, long c1, long wstride) {
+  void find_runs(int k, long r0, long r1, long c0, long wstride) {
     runs_.clear();
     for (long r = r0; r < r1; ++r) {
       const std::int8_t* row = &window_labels_[static_cast<size_t>((r - r0) * wstride)];
@@ -864,12 +868,12 @@ class DotTracker {
       std::uint8_t* d = dist_.data();
       const std::uint8_t* from = row_dist_.data();
       for (long i = 0; i < len; i += 32) {
-        const v32u8 below = load8<v32u8>(from + i + shift), above = load8<v32u8>(from + i);
+        const v32u8 below = load_vector<v32u8>(from + i + shift), above = load_vector<v32u8>(from + i);
         const v32u8 to_up = below > step ? below : step, to_down = above > step ? above : step;
-        const v32u8 up = load8<v32u8>(d + i);
-        store8(d + i, to_up < up ? to_up : up);
-        const v32u8 down = load8<v32u8>(d + i + shift);
-        store8(d + i + shift, to_down < down ? to_down : down);
+        const v32u8 up = load_vector<v32u8>(d + i);
+        store_vector(d + i, to_up < up ? to_up : up);
+        const v32u8 down = load_vector<v32u8>(d + i + shift);
+        store_vector(d + i + shift, to_down < down ? to_down : down);
       }
     }
   }
