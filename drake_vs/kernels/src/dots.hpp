@@ -641,12 +641,13 @@ class DotTracker {
     long r, c0, c1;  // row r, columns [c0, c1)
   };
 
-  // Fetches the pixels of window (r0, r1, c0, c1) (clipped to the image) into the L2 cache.
+  // Fetches the pixels of window (r0, r1, c0, c1) (clipped to the image) into the L2 cache,
+  // unless there are more than would fit there.
   // (Inline: a call to a function doing nothing but prefetch would be deleted as without effect.)
   __attribute__((always_inline)) static void prefetch(const ImageView& im, const long* window) {
     const long r0 = std::max(window[0], 0L), r1 = std::min(window[1], im.H);
     const long c0 = std::max(window[2], 0L), c1 = std::min(window[3], im.W);
-    if (c0 >= c1) return;
+    if (c0 >= c1 || r0 >= r1 || (r1 - r0) * (c1 - c0) * std::abs(im.pixel_stride) > (256L << 10)) return;
     for (long r = r0; r < r1; ++r) {
       const char* a = reinterpret_cast<const char*>(im.at(r, c0));
       const char* b = reinterpret_cast<const char*>(im.at(r, c1 - 1));
