@@ -68,14 +68,15 @@ image again (re-acquisition).  The colour classification is computed only inside
 when no dot needs the whole image.
 
 When every dot is tracked in a window and the compiled kernels are active (see
-:mod:`drake_vs.kernels`), the per-frame work runs compiled (``DotTracker``,
-``drake_vs/kernels/src/dots.hpp``): the same classification, blob search and coverage-weighted
-centroid in the same float32 arithmetic, so the centroids and areas are this module's to the
-last bit (tests/test_dots_kernel.py).  A dot it does not find valid (lost, ambiguous, at the
-border or the window edge, merged, area jump) is handed to this module's code, which decides
-and words the reason; full-image searches always run here.  The float32 order it copies is that
-of NumPy's OpenBLAS kernels on x86-64 with AVX-512, so each detector first probes it on two
-synthetic frames and keeps this module's path if the bits differ (another CPU or BLAS build).
+:mod:`drake_vs.kernels`; on x86-64 the CPU needs AVX2 and FMA), the per-frame work runs compiled
+(``DotTracker``, ``drake_vs/kernels/src/dots.hpp``): the same windows, classification, blob search
+and coverage-weighted centroid in the same float32 arithmetic, so the centroids and areas are
+this module's to the last bit (tests/test_dots_kernel.py).  A dot it does not find valid (lost,
+ambiguous, at the border or the window edge, merged, area jump) is handed to this module's
+code, which decides and words the reason; full-image searches always run here.  The float32
+order it copies is that of NumPy's OpenBLAS kernels on x86-64 with AVX-512, so each detector
+first probes it on two synthetic frames and keeps this module's path if the bits differ
+(another CPU or BLAS build).
 
 Images that cannot contain dots raise :class:`DotImageError` (a ``ValueError``): zero-size,
 all black, uniform.
@@ -446,6 +447,7 @@ class DotDetector:
         self.num_dots = self.colors.shape[0]
         self._projection = _hue_projection(dot_hues(self.colors))
         self._tracker = _compiled_tracker(self._projection, self.params) if compiled else None
+        self._all_valid = ("",) * self.num_dots
         if self._tracker is not None and not _tracker_reproduces_python(self):
             self._tracker = None
 
@@ -471,6 +473,11 @@ class DotDetector:
             DotImageError: the image is empty, all black, uniform or not uint8 RGB(A).
             ValueError: ``previous`` is for a different number of dots.
         """
+        compiled = None
+        if previous is not None and self._tracker is not None:
+            compiled = self._track_compiled(image, previous)
+            if compiled is not None and compiled[2].all():  # nothing else is left to decide
+                return self._tracked(*compiled)
         image = check_image(image)
         n, params = self.num_dots, self.params
         if previous is not None and previous.num_dots != n:
@@ -489,7 +496,8 @@ class DotDetector:
             labels = self.classify(image)
             regions = self._colour_boxes(labels)
         elif self._tracker is not None:  # compiled; the dots it did not find valid are decided below
-            centroids, areas, tracked = self._tracker.track(image, windows, previous.areas)
+            centroids, areas, tracked = (compiled if compiled is not None
+                                         else self._tracker.track(image, windows, previous.areas))
             labels = None if tracked.all() else self._window_labels(image, windows)
         else:  # classify only inside the windows, grown by the blob measurement's padding
             labels = self._window_labels(image, windows)
@@ -509,6 +517,30 @@ class DotDetector:
         for a in (centroids, areas, valid, full):
             a.flags.writeable = False
         return DotDetections(centroids=centroids, areas=areas, valid=valid, reasons=tuple(reasons),
+                             searched_full_image=full)
+
+    def _track_compiled(self, image, previous):
+        """The compiled tracker's ``(centroids, areas, tracked)`` in the windows of
+        :func:`tracking_windows` (it computes them, the same numbers), or None when this frame
+        is not one it tracks: every dot valid at the previous frame, and an image that
+        :func:`check_image` passes as it is (the checks here are its own, the uniform-image one
+        in the tracker: an image whose middle row is uniform is left to check_image)."""
+        if not (type(image) is np.ndarray and image.ndim == 3 and image.dtype == np.uint8
+                and image.shape[2] in (3, 4) and image.shape[0] and image.shape[1]):
+            return None
+        valid, centroids, areas = previous.valid, previous.centroids, previous.areas
+        # (float64 as detect makes them: tracking_windows computes in their precision.)
+        if (len(valid) != self.num_dots or not valid.all() or centroids.dtype != np.float64
+                or areas.dtype != np.float64):
+            return None
+        return self._tracker.track_previous(image, centroids, areas)
+
+    def _tracked(self, centroids, areas, tracked):
+        """The detections of a frame in which the compiled tracker found every dot valid."""
+        full = np.zeros(self.num_dots, dtype=bool)
+        for a in (centroids, areas, tracked, full):
+            a.flags.writeable = False
+        return DotDetections(centroids=centroids, areas=areas, valid=tracked, reasons=self._all_valid,
                              searched_full_image=full)
 
     def _window_labels(self, image, windows):
@@ -543,13 +575,13 @@ def _compiled_tracker(projection, params: DotDetectorParams):
     from drake_vs import kernels
 
     module = kernels.active()
-    if module is None or not module.dot_tracker_supported():
-        return None
     p = params
+    if module is None or not module.dot_tracker_supported() or max(p.merge_distance, p.edge_band + 2) > 254:
+        return None  # (distances to a blob are bytes there)
     return module.DotTracker(projection, float(p.min_saturation), float(p.min_value), p.cos_hue_tolerance,
                              p.chroma_prefilter, float(p.min_area),
                              float(p.max_area), int(p.edge_band), int(p.border_margin), int(p.merge_distance),
-                             float(p.max_area_change))
+                             float(p.max_area_change), float(p.window_radius_factor), float(p.window_margin))
 
 
 _PROBE_VERDICTS: dict = {}
