@@ -59,11 +59,12 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from drake_vs import kernels
 from drake_vs.control_law import MIN_FEATURES, IbvsParameters, ibvs_twist
 from drake_vs.se3 import TWIST_SIZE, scalar_value
+from drake_vs.systems.sampled_law import SampledLawState
 
 
 @TemplateSystem.define("IbvsController_", T_list=[float, AutoDiffXd], scope=sys.modules[__name__])
 def IbvsController_(T):
-    class Impl(LeafSystem_[T]):
+    class Impl(SampledLawState, LeafSystem_[T]):
         """See the module docstring."""
 
         def _construct(self, num_points: int, parameters: IbvsParameters, tracking: bool = False, converter=None):
@@ -92,16 +93,7 @@ def IbvsController_(T):
             if T is float and not self.tracking and kernels.active() is not None:
                 self._law_kernel = kernels.ibvs_law(n, parameters)
             if parameters.sampled:
-                self._twist_state = self.DeclareDiscreteState(TWIST_SIZE)
-                self._condition_state = self.DeclareDiscreteState(1)
-                self._sample_time_state = self.DeclareDiscreteState(np.full(1, np.nan))
-                update = self._update_twist if self._law_kernel is None else self._update_twist_kernel
-                self.DeclarePeriodicDiscreteUpdateEvent(parameters.period, 0.0, update)
-                self.DeclareInitializationDiscreteUpdateEvent(update)
-                self.camera_twist_output = self.DeclareStateOutputPort("camera_twist", self._twist_state)
-                self.interaction_condition_output = self.DeclareStateOutputPort(
-                    "interaction_condition", self._condition_state)
-                self.sample_time_output = self.DeclareStateOutputPort("sample_time", self._sample_time_state)
+                self._declare_sampled_law(parameters.period)
             else:
                 inputs = {self.input_port_ticket(port.get_index()) for port in law_inputs}
                 calc = self._calc_law if self._law_kernel is None else self._calc_law_kernel
@@ -166,12 +158,6 @@ def IbvsController_(T):
         def _calc_law(self, context, value):
             value.set_value(self.compute_law(context))
 
-        def _update_twist(self, context, discrete_state):
-            twist, condition = self.compute_law(context)
-            discrete_state.get_mutable_vector(self._twist_state).SetFromVector(twist)
-            discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
-            discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
-
         def _kernel_inputs(self, context):
             """The law's inputs as views of their values (``EvalBasicVector``: no copy; the
             compiled law only reads them); ``feature_valid`` None when unconnected."""
@@ -184,14 +170,6 @@ def IbvsController_(T):
 
         def _calc_law_kernel(self, context, value):
             value.set_value(self._law_kernel(*self._kernel_inputs(context)))
-
-        def _update_twist_kernel(self, context, discrete_state):
-            """:meth:`_update_twist` through the compiled law, the twist written into the state
-            in place."""
-            condition = self._law_kernel.update(
-                *self._kernel_inputs(context), discrete_state.get_mutable_value(self._twist_state))
-            discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
-            discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
 
         def _calc_error(self, context, output):
             e = self.features_input.Eval(context) - self.desired_features_input.Eval(context)

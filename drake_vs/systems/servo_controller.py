@@ -73,6 +73,7 @@ from drake_vs.features import Goal, Law, Measurement, ServoParameters, feature_s
 from drake_vs.features.base import FeatureUnavailable
 from drake_vs.features.points import MIN_POINTS
 from drake_vs.se3 import POSE_VECTOR_SIZE, TWIST_SIZE, scalar_value
+from drake_vs.systems.sampled_law import SampledLawState
 
 
 def error_size(num_points: int, law: Law) -> int:
@@ -82,7 +83,7 @@ def error_size(num_points: int, law: Law) -> int:
 
 @TemplateSystem.define("ServoController_", T_list=[float, AutoDiffXd])
 def ServoController_(T):
-    class Impl(LeafSystem_[T]):
+    class Impl(SampledLawState, LeafSystem_[T]):
         """See the module docstring."""
 
         def _construct(self, num_points: int, parameters: ServoParameters, target_points=None, tracking: bool = False,
@@ -157,16 +158,7 @@ def ServoController_(T):
 
         def _declare_law_outputs(self):
             if self.parameters.sampled:
-                self._twist_state = self.DeclareDiscreteState(TWIST_SIZE)
-                self._condition_state = self.DeclareDiscreteState(1)
-                self._sample_time_state = self.DeclareDiscreteState(np.full(1, np.nan))
-                update = self._update_twist if self._law_kernel is None else self._update_twist_kernel
-                self.DeclarePeriodicDiscreteUpdateEvent(self.parameters.period, 0.0, update)
-                self.DeclareInitializationDiscreteUpdateEvent(update)
-                self.camera_twist_output = self.DeclareStateOutputPort("camera_twist", self._twist_state)
-                self.interaction_condition_output = self.DeclareStateOutputPort(
-                    "interaction_condition", self._condition_state)
-                self.sample_time_output = self.DeclareStateOutputPort("sample_time", self._sample_time_state)
+                self._declare_sampled_law(self.parameters.period)
                 return
             inputs = {self.input_port_ticket(port.get_index()) for port in self._used_inputs}
             calc = self._calc_law if self._law_kernel is None else self._calc_law_kernel
@@ -232,12 +224,6 @@ def ServoController_(T):
         def _calc_law(self, context, value):
             value.set_value(self.compute_law(context))
 
-        def _update_twist(self, context, discrete_state):
-            twist, condition = self.compute_law(context)
-            discrete_state.get_mutable_vector(self._twist_state).SetFromVector(twist)
-            discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
-            discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
-
         # -- the compiled law (ibvs, pbvs, hybrid, partitioned)
         def _kernel_inputs(self, context):
             """The compiled law's inputs as views of their values (``EvalBasicVector``: no copy;
@@ -260,14 +246,6 @@ def ServoController_(T):
 
         def _calc_law_kernel(self, context, value):
             value.set_value(self._law_kernel(*self._kernel_inputs(context))[:2])
-
-        def _update_twist_kernel(self, context, discrete_state):
-            """:meth:`_update_twist` through the compiled law, the twist written into the state
-            in place."""
-            condition = self._law_kernel.update(
-                *self._kernel_inputs(context), discrete_state.get_mutable_value(self._twist_state))
-            discrete_state.get_mutable_vector(self._condition_state).SetAtIndex(0, condition)
-            discrete_state.get_mutable_vector(self._sample_time_state).SetAtIndex(0, context.get_time())
 
         def _calc_error_kernel(self, context, output):
             if self.parameters.law is Law.IBVS:  # s - s* with lost points' rows zeroed
