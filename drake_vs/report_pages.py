@@ -93,13 +93,10 @@ def _diagram_section(section: Section, diagram, draw: bool = True) -> None:
     from drake_vs.graph import normalized_graphviz
 
     dot_text = normalized_graphviz(diagram)
-    if not draw:
-        section.text("Not drawn (--no-plot): the graph as DOT text (drake-vs graph SCENARIO draws it).")
-        section.pre(dot_text)
-        return
-    dot = shutil.which("dot")
+    dot = shutil.which("dot") if draw else None
     if dot is None:
-        section.text("Graphviz's dot is not installed (apt-get install graphviz): the graph as DOT text.")
+        section.text("Not drawn (--no-plot): the graph as DOT text (drake-vs graph SCENARIO draws it)." if not draw
+                     else "Graphviz's dot is not installed (apt-get install graphviz): the graph as DOT text.")
         section.pre(dot_text)
         return
     svg = subprocess.run([dot, "-Tsvg"], input=dot_text, capture_output=True, text=True, check=True).stdout
